@@ -1,0 +1,10 @@
+"""auvplan.mdp: a domain-free engine for finite Markov decision processes.
+
+Nothing in this package knows of vehicles, missions or grids. It holds the model
+(:class:`TabularMDP`), the planners that solve a known model (thesis section 3.1.3) and the
+learners that sample it (section 3.1.4).
+"""
+
+from auvplan.mdp.model import MDPError, TabularMDP
+
+__all__ = ["MDPError", "TabularMDP"]
