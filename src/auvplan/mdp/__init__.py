@@ -8,3 +8,23 @@ learners that sample it (section 3.1.4).
 from auvplan.mdp.model import MDPError, TabularMDP
 
 __all__ = ["MDPError", "TabularMDP"]
+
+from auvplan.mdp.planners import (
+    PlanningResult,
+    finite_horizon,
+    policy_evaluation,
+    policy_iteration,
+    prioritized_sweeping,
+    relative_value_iteration,
+    value_iteration,
+)
+
+__all__ += [
+    "PlanningResult",
+    "finite_horizon",
+    "policy_evaluation",
+    "policy_iteration",
+    "prioritized_sweeping",
+    "relative_value_iteration",
+    "value_iteration",
+]

@@ -250,7 +250,8 @@ class TabularMDP:
         """
         if len(P_list) == 0:
             raise MDPError("P_list must hold one (S, S) matrix per action, got none")
-        mats = [sp.csr_matrix(P_a, dtype=np.float64) for P_a in P_list]
+        # copy: sum_duplicates below works in place and must not touch the caller's matrices
+        mats = [sp.csr_matrix(P_a, dtype=np.float64, copy=True) for P_a in P_list]
         n_states = mats[0].shape[0]
         for a, m in enumerate(mats):
             if m.shape != (n_states, n_states):

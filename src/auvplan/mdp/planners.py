@@ -1,0 +1,575 @@
+"""Planners: solve a known :class:`~auvplan.mdp.model.TabularMDP` (thesis section 3.1.3).
+
+Notation: T is the Bellman optimality operator of eq. 3.6,
+
+    (T V)(s) = max_a [ R(s, a) + gamma * sum_s' T(s, a, s') V(s') ],
+
+T_pi the fixed-policy operator (T_pi V)(s) = R(s, pi(s)) + gamma (P_pi V)(s), and
+||.|| the sup-norm. For gamma < 1 both are gamma-contractions with fixed points V* and V^pi.
+
+Discounted planners (value iteration, policy iteration, prioritized sweeping) refuse
+gamma = 1; :func:`finite_horizon` accepts it (the horizon bounds the sum) and
+:func:`relative_value_iteration` ignores gamma (average-reward criterion, eq. 3.4).
+
+Every planner returns a :class:`PlanningResult`. The iterative ones run their loops in
+numba kernels (:mod:`auvplan.mdp._kernels`) over the successor arrays, never forming an
+S x S matrix; :func:`policy_evaluation` solves a sparse linear system.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.csgraph as csgraph
+import scipy.sparse.linalg as spla
+from numpy.typing import ArrayLike, NDArray
+
+from auvplan.mdp import _kernels
+from auvplan.mdp.model import MDPError, TabularMDP
+
+__all__ = [
+    "PlanningResult",
+    "finite_horizon",
+    "policy_evaluation",
+    "policy_iteration",
+    "prioritized_sweeping",
+    "relative_value_iteration",
+    "value_iteration",
+]
+
+#: Policy improvement switches action only when the gain exceeds this relative margin.
+IMPROVEMENT_TOLERANCE = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class PlanningResult:
+    """What a planner found.
+
+    Attributes
+    ----------
+    V : float array
+        Values: (S,) for the stationary planners; (horizon + 1, S) for
+        :func:`finite_horizon`; the bias (relative values) for
+        :func:`relative_value_iteration`.
+    policy : int array
+        Greedy deterministic policy, (S,); (horizon, S) for :func:`finite_horizon`.
+    iterations : int
+        Sweeps (value iteration, relative VI), improvement steps (policy iteration),
+        time steps (finite horizon) or single-state backups (prioritized sweeping).
+    converged : bool
+        Whether the stopping rule was met before the iteration cap.
+    seconds : float
+        Wall-clock time of the call (``time.perf_counter``).
+    Q : float array (S, A) or None
+        Action values of the returned V (for relative VI: R + P bias, the average-reward
+        optimality equation's right-hand side without the gain).
+    gain : float or None
+        Average reward per step (relative value iteration only).
+    bias : float array (S,) or None
+        Bias h with h[reference_state] = 0 (relative value iteration only).
+    bellman_residual : float or None
+        ||T V - V|| of the returned V (for relative VI: the span of T'h - h at the stop).
+    algorithm : str
+        Which planner and variant produced it.
+    """
+
+    V: NDArray[np.float64]
+    policy: NDArray[np.intp]
+    iterations: int
+    converged: bool
+    seconds: float
+    Q: NDArray[np.float64] | None = None
+    gain: float | None = None
+    bias: NDArray[np.float64] | None = None
+    bellman_residual: float | None = None
+    algorithm: str = ""
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _require_discounted(mdp: TabularMDP, planner: str) -> float:
+    if not isinstance(mdp, TabularMDP):
+        raise MDPError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
+    if mdp.gamma >= 1.0:
+        raise MDPError(
+            f"{planner} needs a discounted MDP (gamma < 1), got gamma = {mdp.gamma}; use "
+            "finite_horizon or relative_value_iteration for undiscounted problems"
+        )
+    return mdp.gamma
+
+
+def _check_positive(value: Any, name: str) -> float:
+    if isinstance(value, bool):
+        raise MDPError(f"{name} must be a positive number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise MDPError(f"{name} must be a positive number, got {value!r}") from exc
+    if not (v > 0.0 and np.isfinite(v)):
+        raise MDPError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
+def _check_int(value: Any, name: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise MDPError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise MDPError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _check_values(mdp: TabularMDP, V0: ArrayLike | None, name: str = "V0") -> NDArray[np.float64]:
+    if V0 is None:
+        return np.zeros(mdp.n_states)
+    try:
+        v = np.array(V0, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise MDPError(f"{name} must be a float array of shape ({mdp.n_states},)") from exc
+    if v.shape != (mdp.n_states,):
+        raise MDPError(f"{name} must have shape ({mdp.n_states},), got {v.shape}")
+    if not np.isfinite(v).all():
+        s = int(np.argmax(~np.isfinite(v)))
+        raise MDPError(f"{name}[{s}] = {v[s]} is not finite")
+    return v
+
+
+def _greedy(Q: NDArray[np.float64]) -> NDArray[np.intp]:
+    return np.argmax(Q, axis=1).astype(np.intp)
+
+
+def _residual(Q: NDArray[np.float64], V: NDArray[np.float64]) -> float:
+    return float(np.max(np.abs(Q.max(axis=1) - V)))
+
+
+# --------------------------------------------------------------------------- value iteration
+
+
+def value_iteration(
+    mdp: TabularMDP,
+    epsilon: float = 1e-6,
+    max_iter: int = 100_000,
+    variant: Literal["jacobi", "gauss-seidel"] = "jacobi",
+    V0: ArrayLike | None = None,
+) -> PlanningResult:
+    """Value iteration: repeated Bellman optimality backups (thesis eq. 3.6),
+
+        V_{n+1}(s) = max_a [ R(s, a) + gamma * sum_s' T(s, a, s') V_n(s') ],
+
+    then the greedy policy of eq. 3.7, pi(s) = argmax_a [ R(s, a) + gamma sum_s' T V(s') ].
+
+    Stopping rule: stop at the first n with ||V_{n+1} - V_n|| < epsilon (1 - gamma) / gamma.
+    Bound: as V_{n+1} = T V_n and T is a gamma-contraction,
+    ||V_{n+1} - V*|| <= gamma / (1 - gamma) ||V_{n+1} - V_n|| < epsilon, and the Bellman
+    residual ||T V_{n+1} - V_{n+1}|| <= gamma ||V_{n+1} - V_n|| < epsilon (1 - gamma); the
+    greedy policy's value is then within 2 epsilon of V*.
+
+    ``variant="jacobi"`` backs up every state from V_n; ``"gauss-seidel"`` updates V in
+    place, so later states in a sweep already read the new values. The Gauss-Seidel sweep
+    is a gamma-contraction with the same fixed point, and the same stopping rule gives the
+    same two bounds.
+
+    Parameters
+    ----------
+    mdp : discounted model (gamma < 1; gamma = 1 raises MDPError).
+    epsilon : target accuracy of the returned V in the sup-norm, > 0.
+    max_iter : cap on sweeps, >= 1; ``converged`` is False when it is reached first.
+    variant : "jacobi" or "gauss-seidel".
+    V0 : initial values (S,) (a warm start, e.g. the previous plan's V), zeros if None.
+    """
+    start = time.perf_counter()
+    gamma = _require_discounted(mdp, "value_iteration")
+    eps = _check_positive(epsilon, "epsilon")
+    n_max = _check_int(max_iter, "max_iter", 1)
+    if variant not in ("jacobi", "gauss-seidel"):
+        raise MDPError(f"variant must be 'jacobi' or 'gauss-seidel', got {variant!r}")
+    v0 = _check_values(mdp, V0)
+    threshold = eps * (1.0 - gamma) / gamma
+    if variant == "gauss-seidel":
+        V, it, delta = _kernels.vi_gauss_seidel(
+            mdp.next_state, mdp.prob, mdp.reward, gamma, v0, threshold, n_max
+        )
+    elif mdp.n_successors == 1:
+        V, it, delta = _kernels.vi_jacobi_k1(
+            np.ascontiguousarray(mdp.next_state[:, :, 0]),
+            np.ascontiguousarray(mdp.prob[:, :, 0]),
+            mdp.reward,
+            gamma,
+            v0,
+            threshold,
+            n_max,
+        )
+    else:
+        V, it, delta = _kernels.vi_jacobi(
+            mdp.next_state, mdp.prob, mdp.reward, gamma, v0, threshold, n_max
+        )
+    Q = mdp.q_values(V)
+    return PlanningResult(
+        V=V,
+        policy=_greedy(Q),
+        iterations=int(it),
+        converged=bool(delta < threshold),
+        seconds=time.perf_counter() - start,
+        Q=Q,
+        bellman_residual=_residual(Q, V),
+        algorithm=f"value_iteration[{variant}]",
+    )
+
+
+# --------------------------------------------------------------------------- policy iteration
+
+
+def _policy_reward(mdp: TabularMDP, pi: NDArray[np.intp]) -> NDArray[np.float64]:
+    return mdp.reward[np.arange(mdp.n_states), pi]
+
+
+def _improper_state(mdp: TabularMDP, P_pi: sp.csr_matrix) -> int | None:
+    """A state from which no terminal state is reachable under P_pi, or None."""
+    S = mdp.n_states
+    term = mdp.terminal_mask
+    if not term.any():
+        return 0
+    # reversed graph of P_pi plus a super-node S pointing at every terminal state
+    rev = P_pi.T.tocsr()
+    extra = sp.csr_matrix(
+        (np.ones(int(term.sum())), (np.full(int(term.sum()), S), np.flatnonzero(term))),
+        shape=(S + 1, S + 1),
+    )
+    graph = sp.bmat([[rev, None], [None, sp.csr_matrix((1, 1))]], format="csr") + extra
+    reached = csgraph.breadth_first_order(graph, S, directed=True, return_predecessors=False)
+    ok = np.zeros(S + 1, dtype=bool)
+    ok[reached] = True
+    bad = np.flatnonzero(~ok[:S])
+    return int(bad[0]) if bad.size else None
+
+
+def _evaluate(mdp: TabularMDP, pi: NDArray[np.intp]) -> NDArray[np.float64]:
+    """Solve (I - gamma P_pi) V = R_pi, with V(t) = 0 pinned for terminal states t."""
+    S = mdp.n_states
+    gamma = mdp.gamma
+    P_pi = mdp.policy_matrix(pi)
+    r_pi = _policy_reward(mdp, pi)
+    if gamma >= 1.0:
+        s_bad = _improper_state(mdp, P_pi)
+        if s_bad is not None:
+            raise MDPError(
+                "with gamma = 1 the value of a policy is finite only if every state reaches a "
+                f"terminal state under it; state {s_bad} does not "
+                + ("(the MDP has no terminal states)" if not mdp.terminal_mask.any() else "")
+            )
+    keep = sp.diags((~mdp.terminal_mask).astype(np.float64))
+    M = (sp.identity(S, format="csr") - gamma * (keep @ P_pi)).tocsc()
+    b = np.where(mdp.terminal_mask, 0.0, r_pi)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", spla.MatrixRankWarning)
+        try:
+            V = np.asarray(spla.spsolve(M, b), dtype=np.float64).reshape(S)
+        except (spla.MatrixRankWarning, RuntimeError) as exc:
+            raise MDPError(
+                f"policy evaluation: I - gamma P_pi is singular (gamma = {gamma}); with "
+                "gamma = 1 every state must reach a terminal state under the policy"
+            ) from exc
+    if not np.isfinite(V).all():
+        raise MDPError(
+            f"policy evaluation: I - gamma P_pi is singular (gamma = {gamma}); the "
+            "linear system has no finite solution"
+        )
+    return V
+
+
+def policy_evaluation(mdp: TabularMDP, policy: ArrayLike) -> NDArray[np.float64]:
+    """Exact value of a deterministic stationary policy: the solution of
+
+        (I - gamma P_pi) V = R_pi,   P_pi(s, s') = T(s, pi(s), s'),  R_pi(s) = R(s, pi(s)),
+
+    by a sparse LU solve (scipy.sparse.linalg.spsolve) on the matrix from
+    :meth:`TabularMDP.policy_matrix`. Terminal states are pinned to V = 0 (the same
+    solution when gamma < 1).
+
+    gamma = 1 is accepted when the system is solvable: every state must reach a terminal
+    state under the policy (a proper policy); otherwise MDPError names a state that does not.
+    The policy is validated with :meth:`TabularMDP.check_policy`.
+    """
+    if not isinstance(mdp, TabularMDP):
+        raise MDPError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
+    pi = mdp.check_policy(policy)
+    return _evaluate(mdp, pi)
+
+
+def _improve(Q: NDArray[np.float64], pi: NDArray[np.intp]) -> NDArray[np.intp]:
+    """Greedy policy, keeping pi(s) unless another action beats it by > 1e-12 (1 + |Q|)."""
+    idx = np.arange(Q.shape[0])
+    best = _greedy(Q)
+    q_cur = Q[idx, pi]
+    better = Q[idx, best] > q_cur + IMPROVEMENT_TOLERANCE * (1.0 + np.abs(q_cur))
+    return np.where(better, best, pi).astype(np.intp)
+
+
+def policy_iteration(
+    mdp: TabularMDP,
+    policy0: ArrayLike | None = None,
+    max_iter: int = 1000,
+    evaluation: Literal["exact", "modified"] = "exact",
+    eval_sweeps: int = 20,
+    epsilon: float = 1e-6,
+) -> PlanningResult:
+    """Policy iteration (thesis section 3.1.3).
+
+    ``evaluation="exact"`` is Howard's algorithm: evaluate pi_n exactly,
+    V_n = (I - gamma P_{pi_n})^{-1} R_{pi_n} (see :func:`policy_evaluation`), then improve,
+    pi_{n+1}(s) = argmax_a [ R(s, a) + gamma sum_s' T(s, a, s') V_n(s') ] (eq. 3.7), keeping
+    pi_n(s) unless another action is better by more than 1e-12 (1 + |Q(s, pi_n(s))|).
+    It stops when the policy no longer changes; then V_n = V* up to that tolerance and the
+    solver's rounding (``epsilon`` is not used). At most ``max_iter`` evaluations.
+
+    ``evaluation="modified"`` is modified policy iteration (Puterman 1994, section 6.5):
+    from V_0 = min R / (1 - gamma) (so that T V_0 >= V_0), each step computes u = T V_n
+    and the improved policy pi_{n+1}, then V_{n+1} = T_{pi_{n+1}}^{m} u with
+    m = ``eval_sweeps`` partial-evaluation sweeps (m = 0 is value iteration). Stopping rule,
+    as for value iteration: ||T V_n - V_n|| < epsilon (1 - gamma) / gamma; then the returned
+    V = T V_n has ||V - V*|| < epsilon.
+
+    gamma = 1 raises MDPError. ``policy0`` defaults to the greedy policy for V = 0
+    (argmax_a R(s, a)).
+    """
+    start = time.perf_counter()
+    gamma = _require_discounted(mdp, "policy_iteration")
+    n_max = _check_int(max_iter, "max_iter", 1)
+    eps = _check_positive(epsilon, "epsilon")
+    if evaluation not in ("exact", "modified"):
+        raise MDPError(f"evaluation must be 'exact' or 'modified', got {evaluation!r}")
+    m = _check_int(eval_sweeps, "eval_sweeps", 0)
+    if policy0 is None:
+        pi = _greedy(mdp.reward)
+    else:
+        pi = mdp.check_policy(policy0, name="policy0")
+
+    if evaluation == "exact":
+        converged = False
+        it = 0
+        while True:
+            it += 1
+            V = _evaluate(mdp, pi)
+            Q = mdp.q_values(V)
+            new_pi = _improve(Q, pi)
+            if np.array_equal(new_pi, pi):
+                converged = True
+                break
+            if it >= n_max:
+                break  # return the last evaluated policy, consistent with V and Q
+            pi = new_pi
+        return PlanningResult(
+            V=V,
+            policy=pi,
+            iterations=it,
+            converged=converged,
+            seconds=time.perf_counter() - start,
+            Q=Q,
+            bellman_residual=_residual(Q, V),
+            algorithm="policy_iteration[exact]",
+        )
+
+    threshold = eps * (1.0 - gamma) / gamma
+    V = np.full(mdp.n_states, float(mdp.reward.min()) / (1.0 - gamma))
+    converged = False
+    it = 0
+    while it < n_max:
+        it += 1
+        Q = mdp.q_values(V)
+        u = Q.max(axis=1)
+        pi = _improve(Q, pi)
+        if float(np.max(np.abs(u - V))) < threshold:
+            V = u
+            converged = True
+            break
+        V = _kernels.policy_sweeps(mdp.next_state, mdp.prob, mdp.reward, gamma, pi, u, m)
+    Q = mdp.q_values(V)
+    return PlanningResult(
+        V=V,
+        policy=_improve(Q, pi),
+        iterations=it,
+        converged=converged,
+        seconds=time.perf_counter() - start,
+        Q=Q,
+        bellman_residual=_residual(Q, V),
+        algorithm=f"policy_iteration[modified, m={m}]",
+    )
+
+
+# --------------------------------------------------------------------------- finite horizon
+
+
+def finite_horizon(mdp: TabularMDP, horizon: int) -> PlanningResult:
+    """Backward induction for a finite horizon (thesis eq. 3.2):
+
+        V_H(s) = 0,
+        V_t(s) = max_a [ R(s, a) + gamma * sum_s' T(s, a, s') V_{t+1}(s') ],  t = H-1 .. 0,
+
+    with the non-stationary optimal policy pi_t(s) = argmax of the same bracket. ``V`` has
+    shape (H + 1, S) (row t = optimal return with H - t steps left, row H = 0) and
+    ``policy`` shape (H, S) (row t = action at time t, H - t steps left). gamma = 1 is
+    accepted (gamma is the per-step discount). Ties go to the lowest action index.
+    ``iterations`` = H and ``converged`` = True.
+    """
+    start = time.perf_counter()
+    if not isinstance(mdp, TabularMDP):
+        raise MDPError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
+    H = _check_int(horizon, "horizon", 1)
+    S = mdp.n_states
+    V = np.zeros((H + 1, S))
+    policy = np.zeros((H, S), dtype=np.intp)
+    Q = mdp.reward
+    for t in range(H - 1, -1, -1):
+        Q = mdp.reward + mdp.gamma * np.einsum("sak,sak->sa", mdp.prob, V[t + 1][mdp.next_state])
+        policy[t] = np.argmax(Q, axis=1)
+        V[t] = Q.max(axis=1)
+    return PlanningResult(
+        V=V,
+        policy=policy,
+        iterations=H,
+        converged=True,
+        seconds=time.perf_counter() - start,
+        Q=Q,
+        algorithm="finite_horizon",
+    )
+
+
+# --------------------------------------------------------------------------- average reward
+
+
+def relative_value_iteration(
+    mdp: TabularMDP,
+    epsilon: float = 1e-6,
+    max_iter: int = 100_000,
+    tau: float = 0.5,
+    reference_state: int = 0,
+) -> PlanningResult:
+    """Relative value iteration for the average-reward criterion (thesis eq. 3.4),
+
+        g* = max_pi lim_{N -> inf} (1/N) E[ sum_{t<N} r_t ],
+
+    solving the optimality equation g + h(s) = max_a [ R(s, a) + sum_s' T(s, a, s') h(s') ].
+
+    It iterates on the aperiodicity-transformed model P' = tau P + (1 - tau) I (same
+    rewards), which has the same gain and optimal policies and bias h = tau h':
+    u = T'h, d = u - h, h <- u - u(ref), with
+    (T'h)(s) = max_a [ R(s, a) + tau sum_s' T(s, a, s') h(s') ] + (1 - tau) h(s).
+    Stopping rule: span(d) = max d - min d < epsilon. Bound: min d <= g* <= max d, so the
+    returned gain = (max d + min d) / 2 has |gain - g*| <= span(d) / 2 < epsilon / 2, and
+    the greedy policy's gain is at least min d.
+
+    The result's ``gain`` is that midpoint, ``bias`` (also ``V``) the relative values
+    tau h' with bias[reference_state] = 0, ``bellman_residual`` the final span.
+    gamma is ignored (gamma = 1 is fine). Assumes a unichain or weakly communicating MDP
+    (the optimal gain is the same from every state); on a multichain model with several
+    optimal gains the span does not shrink and ``converged`` is False at ``max_iter``.
+    """
+    start = time.perf_counter()
+    if not isinstance(mdp, TabularMDP):
+        raise MDPError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
+    eps = _check_positive(epsilon, "epsilon")
+    n_max = _check_int(max_iter, "max_iter", 1)
+    try:
+        t = float(tau)
+    except (TypeError, ValueError) as exc:
+        raise MDPError(f"tau must be a number in (0, 1], got {tau!r}") from exc
+    if isinstance(tau, bool) or not (0.0 < t <= 1.0):
+        raise MDPError(f"tau must be in (0, 1], got {tau!r}")
+    if (
+        isinstance(reference_state, bool)
+        or not isinstance(reference_state, int | np.integer)
+        or not (0 <= reference_state < mdp.n_states)
+    ):
+        raise MDPError(
+            f"reference_state must be a state index in [0, {mdp.n_states}), got {reference_state!r}"
+        )
+    ref = int(reference_state)
+    h, it, dmin, dmax = _kernels.relative_vi(
+        mdp.next_state, mdp.prob, mdp.reward, t, np.zeros(mdp.n_states), ref, eps, n_max
+    )
+    span = float(dmax - dmin)
+    bias = t * h
+    Q = mdp.reward + np.einsum("sak,sak->sa", mdp.prob, bias[mdp.next_state])
+    return PlanningResult(
+        V=bias,
+        policy=_greedy(Q),
+        iterations=int(it),
+        converged=bool(span < eps),
+        seconds=time.perf_counter() - start,
+        Q=Q,
+        gain=float(0.5 * (dmax + dmin)),
+        bias=bias,
+        bellman_residual=span,
+        algorithm=f"relative_value_iteration[tau={t}]",
+    )
+
+
+# --------------------------------------------------------------------------- prioritized sweeping
+
+
+def _predecessors(mdp: TabularMDP) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Predecessor lists as CSR arrays: the states p with T(p, a, s) > 0 for some a are
+    ``idx[ptr[s]:ptr[s + 1]]`` (each listed once, sorted)."""
+    S, A, K = mdp.next_state.shape
+    mask = mdp.prob > 0.0
+    src = np.broadcast_to(np.arange(S, dtype=np.int64)[:, None, None], (S, A, K))[mask]
+    dst = mdp.next_state[mask].astype(np.int64)
+    pairs = np.unique(dst * S + src)  # sorted by successor, then predecessor; deduplicated
+    dst_u = pairs // S
+    idx = pairs - dst_u * S
+    ptr = np.zeros(S + 1, dtype=np.int64)
+    np.cumsum(np.bincount(dst_u, minlength=S), out=ptr[1:])
+    return ptr, idx
+
+
+def prioritized_sweeping(
+    mdp: TabularMDP,
+    epsilon: float = 1e-6,
+    max_updates: int | None = None,
+    V0: ArrayLike | None = None,
+) -> PlanningResult:
+    """Model-based prioritized sweeping / prioritized value iteration (Moore & Atkeson 1993;
+    Wingate & Seppi 2005): asynchronous Bellman backups (eq. 3.6) of one state at a time,
+
+        V(s) <- max_a [ R(s, a) + gamma * sum_s' T(s, a, s') V(s') ],
+
+    always of the state with the largest Bellman error |max_a Q(s, a) - V(s)|. The errors are
+    kept in a numba binary max-heap with a position index; after a backup of s the errors of
+    s and of all its predecessors (precomputed CSR lists) are recomputed, so the heap's top
+    is exactly ||T V - V||.
+
+    Stopping rule: stop when the largest error < epsilon (1 - gamma). Bound:
+    ||V - V*|| <= ||T V - V|| / (1 - gamma) < epsilon.
+
+    Warm-started from a previous V (``V0``) after a small model change, only the states whose
+    error the change raises are backed up, so it converges in few updates.
+    ``iterations`` counts single-state backups; ``max_updates`` caps them
+    (None: 1000 S + 10^6). gamma = 1 raises MDPError.
+    """
+    start = time.perf_counter()
+    gamma = _require_discounted(mdp, "prioritized_sweeping")
+    eps = _check_positive(epsilon, "epsilon")
+    S = mdp.n_states
+    cap = 1000 * S + 10**6 if max_updates is None else _check_int(max_updates, "max_updates", 1)
+    v0 = _check_values(mdp, V0)
+    ptr, idx = _predecessors(mdp)
+    threshold = eps * (1.0 - gamma)
+    V, updates, top = _kernels.prioritized_sweep(
+        mdp.next_state, mdp.prob, mdp.reward, gamma, v0, ptr, idx, threshold, cap
+    )
+    Q = mdp.q_values(V)
+    return PlanningResult(
+        V=V,
+        policy=_greedy(Q),
+        iterations=int(updates),
+        converged=bool(top < threshold),
+        seconds=time.perf_counter() - start,
+        Q=Q,
+        bellman_residual=_residual(Q, V),
+        algorithm="prioritized_sweeping",
+    )

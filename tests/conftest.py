@@ -1,0 +1,57 @@
+"""Shared seeded generators of random MDPs for the engine's tests.
+
+Import the plain functions (``from conftest import random_mdp``) where a module-level
+hypothesis strategy needs them, or use the ``mdp_factory`` fixture.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from auvplan.mdp import TabularMDP
+
+
+def random_mdp(
+    seed: int,
+    n_states: int,
+    n_actions: int,
+    n_successors: int | None = None,
+    gamma: float = 0.9,
+    n_terminal: int = 0,
+) -> TabularMDP:
+    """A random MDP. ``n_successors=None`` gives dense rows (every state a successor of
+    every pair, K = S); otherwise K distinct random successors per (s, a). Rewards are
+    uniform in [-1, 1]; the first ``n_terminal`` states are terminal."""
+    rng = np.random.default_rng(seed)
+    S, A = n_states, n_actions
+    K = S if n_successors is None else min(n_successors, S)
+    if n_successors is None:
+        ns = np.broadcast_to(np.arange(S, dtype=np.int32), (S, A, S)).copy()
+    else:
+        # K distinct successors per pair: the K smallest of S random keys
+        keys = rng.random((S, A, S)) if S <= 512 else None
+        if keys is not None:
+            ns = np.argsort(keys, axis=2)[:, :, :K].astype(np.int32)
+        else:
+            ns = rng.integers(0, S, size=(S, A, K), dtype=np.int32)
+    w = rng.random((S, A, K)) ** 2 + 1e-3
+    prob = w / w.sum(axis=2, keepdims=True)
+    reward = rng.uniform(-1.0, 1.0, size=(S, A))
+    terminal = None
+    if n_terminal:
+        terminal = np.zeros(S, dtype=bool)
+        terminal[:n_terminal] = True
+    return TabularMDP(ns, prob, reward, gamma, terminal)
+
+
+def dense_arrays(mdp: TabularMDP) -> tuple[np.ndarray, np.ndarray]:
+    """P as a dense (A, S, S) array and R (S, A), for numpy cross-checks on small models."""
+    return np.stack([m.toarray() for m in mdp.to_sparse()]), mdp.reward
+
+
+@pytest.fixture(scope="session")
+def mdp_factory() -> Callable[..., TabularMDP]:
+    return random_mdp
