@@ -1,0 +1,1 @@
+"""The mission adapter (deliberative layer): world model + mission -> MDP -> plan."""

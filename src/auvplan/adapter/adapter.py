@@ -1,0 +1,289 @@
+"""The mission adapter: world model + mission + vehicle state -> MDP -> policy -> plan.
+
+This is the deliberative layer's replanner (thesis figure 4.4, "Replan"). It sees only the
+vehicle's world model, never the simulator's truth. Each call is recorded (cause, step,
+seconds, states, algorithm, plan length) so the executive can log it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auvplan.adapter.pipeline import (
+    PipelineMDP,
+    PipelineRewardSpec,
+    SensorLevels,
+    build_pipeline_mdp,
+)
+from auvplan.adapter.whale import WhaleMDP, WhaleRewardSpec, build_whale_mdp, dominant_direction
+from auvplan.mdp import TabularMDP, policy_iteration, prioritized_sweeping, value_iteration
+from auvplan.mdp.learners import dyna_q, q_learning
+from auvplan.mission.mission import Mission
+from auvplan.mission.primitives import Plan, PlannedStep, Primitive
+from auvplan.mission.schema import PipelineMission, WhaleMission
+from auvplan.sim.log import ReplanRecord
+from auvplan.vehicle import VehicleState
+from auvplan.world.grid import SimpleAction
+from auvplan.world.model import WorldModel
+
+PIPELINE_SENSORS = ("camera", "imaging_sonar")
+
+
+@dataclass
+class Solution:
+    policy: NDArray[np.intp]
+    V: NDArray[np.float64] | None
+    iterations: int
+
+
+@dataclass
+class ReplanResult:
+    """A new plan, or None with the reason no plan can still achieve the mission."""
+
+    plan: Plan | None
+    record: ReplanRecord
+    reason: str = ""
+    sensor: str | None = None
+
+
+def solve(mdp: TabularMDP, spec: Any, start: int, seed: int, V0: Any = None) -> Solution:
+    """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`)."""
+    alg = spec.algorithm
+    if alg in ("value_iteration", "gauss_seidel"):
+        variant = "gauss-seidel" if alg == "gauss_seidel" else "jacobi"
+        r = value_iteration(mdp, epsilon=spec.epsilon, max_iter=spec.max_iter, variant=variant, V0=V0)
+        return Solution(r.policy, r.V, r.iterations)
+    if alg == "policy_iteration":
+        r = policy_iteration(mdp, max_iter=spec.max_iter)
+        return Solution(r.policy, r.V, r.iterations)
+    if alg == "prioritized_sweeping":
+        r = prioritized_sweeping(mdp, epsilon=spec.epsilon, V0=V0)
+        return Solution(r.policy, r.V, r.iterations)
+    learn = q_learning if alg == "q_learning" else dyna_q
+    kwargs: dict[str, Any] = {"planning_steps": spec.planning_steps} if alg == "dyna_q" else {}
+    lr = learn(
+        mdp,
+        n_steps=spec.learning_steps,
+        alpha=0.5,
+        epsilon=0.2,
+        seed=seed,
+        start=start,
+        max_episode_steps=spec.max_plan_steps,
+        **kwargs,
+    )
+    return Solution(lr.policy, lr.V, lr.steps)
+
+
+class MissionAdapter:
+    """Replans a mission from the world model with the algorithm of the mission file."""
+
+    def __init__(self, mission: Mission, seed: int = 0) -> None:
+        self.mission = mission
+        self.spec = mission.spec.adapter
+        self.seed = seed
+        self._warm: NDArray[np.float64] | None = None
+        self._calls = 0
+
+    # ------------------------------------------------------------------ pipeline
+    def sensor_levels(self, vehicle: VehicleState) -> SensorLevels | None:
+        m = self.mission.spec.mission
+        assert isinstance(m, PipelineMission)
+        r, s = m.rewards, m.sonar_rewards
+        if vehicle.has("camera"):
+            return SensorLevels("camera", (r.tracking, r.drift_1, r.drift_2), r.lost)
+        if vehicle.has("imaging_sonar"):
+            return SensorLevels(
+                "imaging_sonar", (s.tracking, s.drift_1, s.drift_2, s.drift_3), r.lost
+            )
+        return None
+
+    def replan_pipeline(
+        self, model: WorldModel, vehicle: VehicleState, phase: int, cause: str, step: int
+    ) -> ReplanResult:
+        t0 = time.perf_counter()
+        sensor = self.sensor_levels(vehicle)
+        if sensor is None or not vehicle.has("thrusters"):
+            missing = [c for c in ("thrusters", *PIPELINE_SENSORS) if not vehicle.has(c)]
+            reason = f"no working means to inspect the pipeline (failed: {', '.join(missing)})"
+            return self._infeasible(cause, step, t0, 0, reason)
+        m = self.mission.spec.mission
+        assert isinstance(m, PipelineMission)
+        rewards = PipelineRewardSpec(m.rewards.entrance, m.rewards.completion, m.rewards.energy_per_wh)
+        pm = build_pipeline_mdp(
+            self.mission.grid, model, sensor, rewards, self.mission.energy, self.spec.gamma, phase
+        )
+        s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
+        warm = self._warm if self._warm is not None and self._warm.shape == (pm.mdp.n_states,) else None
+        sol = solve(pm.mdp, self.spec, s0, self.seed + self._calls, warm)
+        self._calls += 1
+        if sol.V is not None:
+            self._warm = sol.V
+        steps = rollout(pm.mdp, sol.policy, s0, self.spec.max_plan_steps)
+        n = pm.mdp.n_states
+        if steps is None:
+            reason = "no plan reaches the pipeline's end from here with the world model as known"
+            return self._infeasible(cause, step, t0, n, reason, sol.iterations)
+        planned = [_planned(pm, s_next, a) for s_next, a in steps]
+        energy = self._plan_energy(model, vehicle, planned)
+        budget = vehicle.battery_wh - self.mission.reserve_wh
+        if energy > budget:
+            reason = (
+                f"the plan needs {energy:.1f} Wh with surfacing, more than the "
+                f"{budget:.1f} Wh left above the reserve"
+            )
+            return self._infeasible(cause, step, t0, n, reason, sol.iterations)
+        phases = [p for p, _ in _phases(pm, steps)]
+        plan = pipeline_plan(planned, phases, sensor.name)
+        record = ReplanRecord(
+            cause, step, time.perf_counter() - t0, n, self.spec.algorithm,
+            len(plan.primitives), True, sol.iterations,
+        )
+        return ReplanResult(plan, record, sensor=sensor.name)
+
+    def _plan_energy(
+        self, model: WorldModel, vehicle: VehicleState, planned: list[PlannedStep]
+    ) -> float:
+        """Expected energy of the plan's steps (believed currents included) plus surfacing."""
+        grid = self.mission.grid
+        cur_dir, cur_str = model.current_fields()
+        cells = [vehicle.cell] + [p.cell for p in planned[:-1]]
+        heads = [vehicle.heading] + [p.heading for p in planned[:-1]]
+        idx = grid.cell_index(np.array(cells))
+        actions = np.array([p.action for p in planned])
+        e = self.mission.energy.step_energy(actions, np.array(heads), cur_dir[idx], cur_str[idx])
+        end_depth = planned[-1].cell[2] if planned else vehicle.cell[2]
+        return float(e.sum()) + self.mission.energy.surface_energy(end_depth)
+
+    def _infeasible(
+        self, cause: str, step: int, t0: float, n: int, reason: str, iterations: int = 0
+    ) -> ReplanResult:
+        record = ReplanRecord(
+            cause, step, time.perf_counter() - t0, n, self.spec.algorithm, 0, False, iterations
+        )
+        return ReplanResult(None, record, reason)
+
+    # ------------------------------------------------------------------ whale
+    def whale_policy(
+        self, velocity: tuple[float, float, float], cause: str, step: int
+    ) -> tuple[WhaleMDP, NDArray[np.intp], ReplanRecord]:
+        t0 = time.perf_counter()
+        m = self.mission.spec.mission
+        assert isinstance(m, WhaleMission)
+        camera = self.mission.camera
+        assert camera is not None
+        r = m.rewards
+        spec = WhaleRewardSpec(
+            r.standoff, r.too_close, r.collision, r.far, r.out_of_view, r.energy_per_wh,
+            m.standoff,
+        )
+        direction, speed = dominant_direction(velocity)
+        wm = build_whale_mdp(m.window, direction, speed, camera, spec, self.mission.energy, self.spec.gamma)
+        sol = solve(wm.mdp, self.spec, 0, self.seed + self._calls)
+        self._calls += 1
+        record = ReplanRecord(
+            cause, step, time.perf_counter() - t0, wm.mdp.n_states, self.spec.algorithm, 1, True,
+            sol.iterations,
+        )
+        return wm, sol.policy, record
+
+
+# ---------------------------------------------------------------------- plan extraction
+def rollout(
+    mdp: TabularMDP, policy: NDArray[np.intp], s0: int, max_steps: int
+) -> list[tuple[int, int]] | None:
+    """Follow the policy along its intended outcome; [(next_state, action)] to a terminal
+    state, or None if it loops or runs past max_steps.
+
+    The intended outcome of (s, a) is its most likely successor other than s itself: where a
+    believed current may hold the vehicle back, the plan still states where the action is
+    meant to go, and the status monitor reports when it does not get there.
+    """
+    s, seen, out = s0, {s0}, []
+    term = mdp.terminal_mask
+    for _ in range(max_steps):
+        if term[s]:
+            return out
+        a = int(policy[s])
+        p = np.where(mdp.next_state[s, a] == s, -1.0, mdp.prob[s, a])
+        k = int(np.argmax(p))
+        if p[k] <= 0.0:
+            k = int(np.argmax(mdp.prob[s, a]))
+        s = int(mdp.next_state[s, a, k])
+        out.append((s, a))
+        if s in seen and not term[s]:
+            return None
+        seen.add(s)
+    return out if term[s] else None
+
+
+def _phases(pm: PipelineMDP, steps: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    out, last = [], pm.first_phase
+    for s, a in steps:
+        d = pm.decode(s)
+        last = last if d is None else d[0]
+        out.append((last, a))
+    return out
+
+
+def _planned(pm: PipelineMDP, s_next: int, action: int) -> PlannedStep:
+    d = pm.decode(s_next)
+    if d is None:  # the done state: the vehicle stays where the last move took it
+        return PlannedStep(action, (-1, -1, -1), -1)
+    _, cell, heading = d
+    return PlannedStep(action, cell, heading)
+
+
+def pipeline_plan(planned: list[PlannedStep], phases: list[int], sensor: str) -> Plan:
+    """Group planned simple actions into primitives: depth, goto, trackPipeline, hover."""
+    _fix_done_step(planned)
+    prims: list[Primitive] = []
+    for step, phase in zip(planned, phases):
+        kind = _kind(step.action, phase)
+        if prims and prims[-1].name == kind and prims[-1].steps is not None:
+            prims[-1].steps.append(step)
+        else:
+            prims.append(Primitive(kind, {}, [step], sensor if kind == "trackPipeline" else None))
+    for p in prims:
+        _set_params(p)
+    prims.append(Primitive("surface"))
+    return Plan(prims, source="adapter")
+
+
+def _fix_done_step(planned: list[PlannedStep]) -> None:
+    """The last step into `done` has no decoded cell: recompute it from the previous one."""
+    if planned and planned[-1].heading == -1:
+        from auvplan.world.grid import action_effect
+
+        prev_cell = planned[-2].cell if len(planned) > 1 else None
+        prev_h = planned[-2].heading if len(planned) > 1 else 0
+        if prev_cell is None:
+            return
+        delta, new_h = action_effect(planned[-1].action, prev_h)
+        cell = tuple(int(prev_cell[i] + delta[i]) for i in range(3))
+        planned[-1] = PlannedStep(planned[-1].action, cell, int(new_h))  # type: ignore[arg-type]
+
+
+def _kind(action: int, phase: int) -> str:
+    if action in (SimpleAction.UP, SimpleAction.DOWN):
+        return "depth"
+    if action == SimpleAction.HOVER:
+        return "hover"
+    return "goto" if phase == 0 else "trackPipeline"
+
+
+def _set_params(p: Primitive) -> None:
+    assert p.steps
+    end = p.steps[-1]
+    if p.name == "depth":
+        p.params = {"z": end.cell[2]}
+    elif p.name == "goto":
+        p.params = {"x": end.cell[0], "y": end.cell[1]}
+    elif p.name == "trackPipeline":
+        p.params = {"to": end.cell}
+    elif p.name == "hover":
+        p.params = {"steps": len(p.steps)}

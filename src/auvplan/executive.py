@@ -1,0 +1,460 @@
+"""The mission executive: action selector, capability check and status monitor (fig. 4.4).
+
+The executive runs a plan primitive by primitive. Before a primitive starts, and before each
+of its steps, the capability check asks: does the vehicle still have what the primitive
+needs; is there battery to do it and still surface with the reserve; is the next cell free
+as far as the world model knows? After each step the status monitor compares the outcome
+with what the plan expected. A failed check or a deviation calls the mission adapter, which
+replans from the current state and world model; when no plan can still achieve the mission,
+the executive runs emergencySurface and the mission ends as aborted. With replanning off
+(the no-replanner baseline) a deviation is met by steering back in closed loop, and a
+primitive that cannot be completed ends the mission as failed, after an emergency surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from auvplan.adapter.adapter import MissionAdapter, ReplanResult
+from auvplan.adapter.pipeline import advance_phase
+from auvplan.mission.mission import Mission
+from auvplan.mission.primitives import Plan, PlannedStep, Primitive, steer, steer_heading
+from auvplan.sim.log import ReplanRecord
+from auvplan.vehicle import Mode, VehicleState
+from auvplan.world.grid import HEADING_NAMES, Cell, SimpleAction, action_effect, heading_index
+from auvplan.world.model import WorldModel
+
+INSTANT = ("initializeVehicle", "alarm", "stopVehicle")
+MAX_REPLANS_PER_STEP = 3
+
+
+@dataclass
+class Decision:
+    """What the executive wants done this step: an action, or the end of the mission."""
+
+    action: int | None
+    primitive: str
+    expected: PlannedStep | None = None
+    end: bool = False
+
+
+@dataclass
+class MissionStatus:
+    outcome: str | None = None
+    reason: str = ""
+    notes: list[str] = field(default_factory=list)
+
+
+def expand(prim: Primitive, cell: Cell, heading: int, mission: Mission) -> list[PlannedStep]:
+    """Steps of a closed-loop primitive from (cell, heading), simulated in still water."""
+    targets = _targets(prim, cell, mission)
+    steps: list[PlannedStep] = []
+    want_h = heading_index(str(prim.params["heading"])) if prim.name == "heading" else None
+    limit = 4 * sum(mission.grid.shape)
+    for target in targets:
+        while len(steps) < limit * len(targets):
+            a = steer(cell, heading, target) if want_h is None else steer_heading(heading, want_h)
+            if a is None:
+                break
+            delta, new_h = action_effect(a, heading)
+            nxt = (cell[0] + int(delta[0]), cell[1] + int(delta[1]), cell[2] + int(delta[2]))
+            cell = nxt if mission.grid.contains(nxt) else cell
+            heading = int(new_h)
+            steps.append(PlannedStep(a, cell, heading))
+    return steps
+
+
+def _targets(prim: Primitive, cell: Cell, mission: Mission) -> list[Cell]:
+    p = prim.params
+    if prim.target is not None and prim.steps:
+        return [prim.steps[-1].cell]
+    if prim.target is not None:
+        return [prim.target]
+    if prim.name == "goto":
+        return [(int(p["x"]), int(p["y"]), cell[2])]  # type: ignore[call-overload]
+    if prim.name == "depth":
+        return [(cell[0], cell[1], int(p["z"]))]  # type: ignore[call-overload]
+    if prim.name in ("surface", "emergencySurface"):
+        return [(cell[0], cell[1], 0)]
+    if prim.name == "trackPipeline" and mission.pipeline is not None:
+        cells = mission.pipeline.cells
+        end = p.get("to_index")
+        end_i = len(cells) - 1 if end is None else int(end)  # type: ignore[call-overload]
+        start_i = int(np.argmin([max(abs(c[i] - cell[i]) for i in range(3)) for c in cells]))
+        return cells[start_i : end_i + 1] if start_i <= end_i else [cells[end_i]]
+    if prim.name == "heading":
+        return [cell]
+    return []
+
+
+class Executive:
+    """Runs a plan on a vehicle; asks the adapter for a new one when the plan breaks."""
+
+    def __init__(self, mission: Mission, adapter: MissionAdapter, replan: bool) -> None:
+        self.mission = mission
+        self.adapter = adapter
+        self.replan_enabled = replan
+        self.plan = Plan([])
+        self.index = 0
+        self.pending: str | None = None
+        self.status = MissionStatus()
+        self.replans: list[ReplanRecord] = []
+        self.phase = 0
+        self.sensor: str | None = None
+        self.emergency = False
+        self._steps: list[PlannedStep] = []
+        self._cursor = 0
+        self._started = False
+        self._deviated = False
+        self._taken = 0
+        self.whale = WhaleFollower(mission, adapter, self.replans.append)
+
+    # ------------------------------------------------------------------ plans
+    def set_plan(self, plan: Plan, vehicle: VehicleState) -> None:
+        prims = list(plan.primitives)
+        if vehicle.mode == Mode.OFF and not any(p.name == "initializeVehicle" for p in prims):
+            prims.insert(0, Primitive("initializeVehicle"))
+        self.plan = Plan(prims, plan.source)
+        self.index = 0
+        self._started = False
+
+    def initial_plan(self, vehicle: VehicleState, model: WorldModel, step: int) -> None:
+        plan = self.mission.operator_plan()
+        if plan is not None:
+            self.set_plan(plan, vehicle)
+            return
+        if self.mission.kind == "whale_tracking":
+            self.set_plan(self._whale_plan(), vehicle)
+            return
+        result = self.adapter.replan_pipeline(model, vehicle, self.phase, "initial plan", step)
+        self._record(result)
+        if result.plan is None:
+            self._emergency(f"emergency surface: {result.reason}", "aborted")
+        else:
+            self.sensor = result.sensor
+            self.set_plan(result.plan, vehicle)
+
+    def _whale_plan(self) -> Plan:
+        m = self.mission.spec
+        start = m.world.start
+        wait = getattr(m.mission, "wait_timeout", 80)
+        return Plan(
+            [
+                Primitive("initializeVehicle"),
+                Primitive("waitForTarget", {"steps": wait}),
+                Primitive("followTarget"),
+                Primitive("goto", {"to": start}),
+                Primitive("surface"),
+            ],
+            source="adapter",
+        )
+
+    def _record(self, result: ReplanResult) -> None:
+        self.replans.append(result.record)
+
+    def remaining_plan(self) -> list[str]:
+        return self.plan.describe()[self.index :]
+
+    # ------------------------------------------------------------------ decisions
+    @property
+    def current(self) -> Primitive | None:
+        return self.plan.primitives[self.index] if self.index < len(self.plan.primitives) else None
+
+    def decide(self, vehicle: VehicleState, model: WorldModel, step: int) -> Decision:
+        """The action selector: the next simple action, after the capability check."""
+        failures = 0
+        while True:
+            if self.pending is not None:
+                cause, self.pending = self.pending, None
+                failures += 1
+                if failures > MAX_REPLANS_PER_STEP:
+                    cause = f"{cause}; replanning gave no executable plan {failures - 1} times"
+                    self._emergency(f"emergency surface: {cause}", "aborted")
+                else:
+                    self._handle_failure(cause, vehicle, model, step)
+            prim = self.current
+            if prim is None:
+                return Decision(None, "", end=True)
+            if not self._started:
+                problem = self.check_capabilities(prim, vehicle, model)
+                if problem is not None:
+                    self.pending = problem
+                    continue
+                self._start(prim, vehicle)
+                if prim.name in INSTANT:
+                    self._instant(prim, vehicle, step)
+                    self._advance()
+                    continue
+            decision = self._next_step(prim, vehicle, model, step)
+            if decision is None:
+                self._advance()
+                continue
+            if decision.action is None:  # the primitive failed: handle it on the next pass
+                if self.pending is None:
+                    self.pending = self.whale.failure or f"{prim.describe()} failed"
+                continue
+            if self.next_cell_blocked(decision, vehicle, model):
+                self.pending = (
+                    f"capability check failed for {prim.describe()}: the next cell is known "
+                    "to be blocked"
+                )
+                continue
+            return decision
+
+    def _start(self, prim: Primitive, vehicle: VehicleState) -> None:
+        self._started = True
+        self._deviated = False
+        self._taken = 0
+        self._cursor = 0
+        if prim.steps is not None:
+            self._steps = list(prim.steps)
+        elif prim.name in ("waitForTarget", "followTarget", "hover"):
+            self._steps = []
+        else:
+            self._steps = expand(prim, vehicle.cell, vehicle.heading, self.mission)
+
+    def _advance(self) -> None:
+        self.index += 1
+        self._started = False
+
+    def _instant(self, prim: Primitive, vehicle: VehicleState, step: int) -> None:
+        if prim.name == "initializeVehicle":
+            vehicle.mode = Mode.RUNNING
+        elif prim.name == "alarm":
+            failed = vehicle.failed_capabilities()
+            self.status.notes.append(
+                f"step {step}: alarm: " + (", ".join(failed) + " failed" if failed else "all ok")
+            )
+        elif prim.name == "stopVehicle":
+            vehicle.mode = Mode.STOPPED
+            self.plan = Plan(self.plan.primitives[: self.index + 1], self.plan.source)
+
+    def _next_step(
+        self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int
+    ) -> Decision | None:
+        if prim.name in ("waitForTarget", "followTarget"):
+            return self.whale.step(prim, vehicle, model, step, self._taken_inc())
+        if prim.name == "hover":
+            if self._taken >= int(prim.params.get("steps") or 1):  # type: ignore[call-overload]
+                return None
+            self._taken += 1
+            return Decision(int(SimpleAction.HOVER), prim.describe(), None)
+        if self._deviated:
+            return self._recover(prim, vehicle)
+        if self._cursor >= len(self._steps):
+            return None
+        planned = self._steps[self._cursor]
+        self._cursor += 1
+        self._taken += 1
+        return Decision(planned.action, prim.describe(), planned)
+
+    def _taken_inc(self) -> int:
+        self._taken += 1
+        return self._taken
+
+    def _recover(self, prim: Primitive, vehicle: VehicleState) -> Decision | None:
+        """No replanner: steer back to the primitive's target in closed loop, with patience."""
+        target = self._steps[-1] if self._steps else None
+        if target is None:
+            return None
+        a = steer(vehicle.cell, vehicle.heading, target.cell)
+        if a is None:
+            a = steer_heading(vehicle.heading, target.heading)
+        if a is None:
+            return None
+        self._taken += 1
+        if self._taken > len(self._steps) + self.mission.spec.adapter.patience:
+            self.pending = (
+                f"{prim.describe()} could not be completed: after {self._taken - 1} steps the "
+                f"vehicle is at {list(vehicle.cell)}, not {list(target.cell)}"
+            )
+            return Decision(None, prim.describe())
+        return Decision(a, prim.describe(), None)
+
+    # ------------------------------------------------------------------ checks
+    def check_capabilities(
+        self, prim: Primitive, vehicle: VehicleState, model: WorldModel
+    ) -> str | None:
+        """The capability check of figure 4.4; None when the primitive may run."""
+        if prim.name == "emergencySurface":
+            return None
+        missing = [c for c in prim.needs if not vehicle.has(c)]
+        if missing:
+            return f"capability check failed for {prim.describe()}: {', '.join(missing)} failed"
+        if prim.name not in INSTANT and vehicle.mode == Mode.OFF:
+            return f"capability check failed for {prim.describe()}: vehicle not initialized"
+        steps = prim.steps if prim.steps is not None else expand(
+            prim, vehicle.cell, vehicle.heading, self.mission
+        )
+        need = self._energy(steps, vehicle) + self.mission.reserve_wh
+        end_depth = steps[-1].cell[2] if steps else vehicle.cell[2]
+        need += self.mission.energy.surface_energy(end_depth)
+        if prim.name != "surface" and need > vehicle.battery_wh:
+            return (
+                f"capability check failed for {prim.describe()}: needs {need:.1f} Wh with "
+                f"surfacing and reserve, {vehicle.battery_wh:.1f} Wh left"
+            )
+        return None
+
+    def _energy(self, steps: list[PlannedStep], vehicle: VehicleState) -> float:
+        if not steps:
+            return 0.0
+        heads = [vehicle.heading] + [s.heading for s in steps[:-1]]
+        actions = np.array([s.action for s in steps])
+        return float(self.mission.energy.step_energy(actions, np.array(heads)).sum())
+
+    def next_cell_blocked(self, decision: Decision, vehicle: VehicleState, model: WorldModel) -> bool:
+        if decision.action is None:
+            return False
+        delta, _ = action_effect(decision.action, vehicle.heading)
+        nxt = (vehicle.cell[0] + int(delta[0]), vehicle.cell[1] + int(delta[1]), vehicle.cell[2] + int(delta[2]))
+        return nxt != vehicle.cell and nxt in model.blocked
+
+    def plan_blocked(self, model: WorldModel) -> bool:
+        """Does the rest of the plan pass through a cell the model now knows is blocked?"""
+        rest = self._steps[self._cursor :]
+        for prim in self.plan.primitives[self.index + 1 :]:
+            rest = rest + list(prim.steps or [])
+        return any(s.cell in model.blocked for s in rest)
+
+    # ------------------------------------------------------------------ status monitor
+    def perceived(self, model: WorldModel, new_obstacles: bool) -> None:
+        """New sonar contacts: replan if the rest of the plan runs into them."""
+        if new_obstacles and not self.emergency and self.plan_blocked(model):
+            self.pending = "obstacle detected on the planned path by the imaging sonar"
+
+    def monitor(
+        self, decision: Decision, vehicle: VehicleState, model: WorldModel, pushed: Cell | None
+    ) -> None:
+        """The status monitor: compare the outcome with the plan's expectation, update the
+        world model with the drift felt and the mission progress, flag what needs a replan."""
+        model.feel_current(vehicle.cell, pushed)
+        if self.mission.pipeline is not None:
+            levels = self.adapter.sensor_levels(vehicle)
+            view = levels.view if levels is not None else -1
+            self.phase = advance_phase(self.mission.pipeline, self.phase, vehicle.cell, view)
+        if self.emergency:
+            return
+        exp = decision.expected
+        if exp is not None and (exp.cell != vehicle.cell or exp.heading != vehicle.heading):
+            drift = f", drift {list(pushed)} felt" if pushed else ""
+            cause = (
+                f"deviation: expected {list(exp.cell)} {HEADING_NAMES[exp.heading]}, reached "
+                f"{list(vehicle.cell)} {vehicle.heading_name}{drift}"
+            )
+            if self.replan_enabled:
+                self.pending = cause
+            else:
+                self._deviated = True
+        prim = self.current
+        if prim is not None and self._started and self.pending is None:
+            missing = [c for c in prim.needs if not vehicle.has(c)]
+            if missing:
+                self.pending = (
+                    f"capability check failed for {prim.describe()}: {', '.join(missing)} failed"
+                )
+
+    @property
+    def pipeline_done(self) -> bool:
+        p = self.mission.pipeline
+        return p is not None and self.phase > len(p.segments)
+
+    def _handle_failure(
+        self, cause: str, vehicle: VehicleState, model: WorldModel, step: int
+    ) -> None:
+        if self.emergency:
+            return
+        if not self.replan_enabled:
+            self._emergency(f"{cause}; no replanner, emergency surface", "failed")
+            return
+        if self.whale.failure is not None:  # the whale never came: end the mission, surface
+            self.status.outcome, self.status.reason = "failed", self.whale.failure
+            self.plan = Plan([Primitive("surface")], "executive")
+            self.index, self._started, self.whale.failure = 0, False, None
+            return
+        if self.mission.kind == "whale_tracking":
+            self._emergency(f"emergency surface: {cause}", "aborted")
+            return
+        result = self.adapter.replan_pipeline(model, vehicle, self.phase, cause, step)
+        self._record(result)
+        if result.plan is None:
+            self._emergency(f"emergency surface: {result.reason} ({cause})", "aborted")
+            return
+        self.sensor = result.sensor
+        self.set_plan(result.plan, vehicle)
+
+    def _emergency(self, reason: str, outcome: str) -> None:
+        self.emergency = True
+        self.status.outcome = outcome
+        self.status.reason = reason
+        self.plan = Plan([Primitive("emergencySurface")], "executive")
+        self.index = 0
+        self._started = False
+
+
+class WhaleFollower:
+    """The whale primitives: waitForTarget holds station until the camera perceives the
+    whale; followTarget follows it with the adapter's relative policy, inside the mission
+    area and never into the whale's predicted cell, until the track is lost (no sighting for
+    `track_timeout` steps)."""
+
+    def __init__(self, mission: Mission, adapter: MissionAdapter, record: object) -> None:
+        self.mission = mission
+        self.adapter = adapter
+        self.record = record
+        self.key: tuple[Cell, float] | None = None
+        self.policy: np.ndarray | None = None
+        self.wmdp: object = None
+        self.first_perceived_step: int | None = None
+        self.tracking_steps = 0
+        self.lost_step: int | None = None
+        self.failure: str | None = None
+
+    def step(
+        self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int, taken: int
+    ) -> Decision | None:
+        m = self.mission.spec.mission
+        if prim.name == "waitForTarget":
+            if model.whale is not None:
+                return None
+            if taken > int(prim.params.get("steps") or 1):  # type: ignore[call-overload]
+                self.failure = f"the whale did not come into the camera's view in {taken - 1} steps"
+                return Decision(None, prim.describe())
+            return Decision(int(SimpleAction.HOVER), prim.describe())
+        track = model.whale
+        timeout = int(getattr(m, "track_timeout", 8))
+        if track is None or step - track.step > timeout:
+            self.lost_step = step
+            model.lose_whale()
+            return None
+        self._ensure_policy(track.velocity, step)
+        return Decision(self._follow_action(vehicle, track.predict(step)), prim.describe())
+
+    def _ensure_policy(self, velocity: tuple[float, float, float], step: int) -> None:
+        from auvplan.adapter.whale import dominant_direction
+
+        direction, speed = dominant_direction(velocity)
+        key = (direction, round(speed * 4) / 4)
+        if key == self.key:
+            return
+        cause = "whale perceived: follow policy" if self.key is None else (
+            f"whale course estimate changed to {list(direction)} at {key[1]} cells/step"
+        )
+        wm, policy, record = self.adapter.whale_policy(velocity, cause, step)
+        self.record(record)  # type: ignore[operator]
+        self.key, self.wmdp, self.policy = key, wm, policy
+
+    def _follow_action(self, vehicle: VehicleState, whale: Cell) -> int:
+        assert self.policy is not None
+        rel = tuple(vehicle.cell[i] - whale[i] for i in range(3))
+        a = int(self.policy[self.wmdp.encode(rel, vehicle.heading)])  # type: ignore[attr-defined]
+        delta, _ = action_effect(a, vehicle.heading)
+        nxt = tuple(vehicle.cell[i] + int(delta[i]) for i in range(3))
+        area = self.mission.spec.mission.area  # type: ignore[union-attr]
+        inside = all(area.lo[i] <= nxt[i] <= area.hi[i] for i in range(3))
+        self.tracking_steps += 1
+        if not inside or nxt == whale:
+            return int(SimpleAction.HOVER)
+        return a

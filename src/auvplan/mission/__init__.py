@@ -1,0 +1,1 @@
+"""Missions: the mission file schema, primitives, plans and bundled scenarios."""

@@ -1,0 +1,290 @@
+"""The closed loop: executive over the simulated ground truth, with scripted events.
+
+Each step: fire the events due; sensors perceive the truth and update the world model; the
+executive selects an action (capability check included); the truth applies it (and any
+current's push); the battery pays its energy; the status monitor compares the outcome with
+the plan. The run ends when the plan is exhausted, the vehicle surfaces after an emergency,
+the battery dies, or `max_steps` is reached. Everything is written to a :class:`RunLog`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from auvplan.adapter.adapter import MissionAdapter
+from auvplan.executive import Decision, Executive
+from auvplan.mission.mission import Mission, current_from_spec
+from auvplan.mission.schema import BatteryDrops, CurrentAppears, ObstacleAppears, SensorFails
+from auvplan.sim.log import EventRecord, RunLog, SceneInfo, StepRecord
+from auvplan.vehicle import Mode, VehicleState
+from auvplan.world.grid import ACTION_NAMES, Cell, chebyshev
+from auvplan.world.model import WorldModel
+from auvplan.world.objects import Obstacle
+from auvplan.world.truth import WorldTruth
+
+
+class Simulation:
+    """One mission run. Build it, call `run()`, read the returned RunLog."""
+
+    def __init__(self, mission: Mission, replan: bool | None = None, seed: int | None = None):
+        self.mission = mission
+        self.seed = mission.spec.seed if seed is None else seed
+        self.replan = mission.spec.adapter.replan if replan is None else replan
+        self.rng = np.random.default_rng(self.seed)
+        self.truth: WorldTruth = mission.new_truth()
+        self.model: WorldModel = mission.new_world_model()
+        self.vehicle: VehicleState = mission.new_vehicle()
+        self.adapter = MissionAdapter(mission, seed=self.seed)
+        self.executive = Executive(mission, self.adapter, self.replan)
+        self.fired: set[int] = set()
+        self.inspected: dict[int, str] = {}
+        self.log = RunLog(
+            scenario=mission.name,
+            mission_type=mission.kind,
+            seed=self.seed,
+            replanner=self.replan,
+            battery_start_wh=self.vehicle.battery_wh,
+            trajectory=[self.vehicle.cell],
+            scene=self._scene(),
+        )
+
+    # ------------------------------------------------------------------ main loop
+    def run(self) -> RunLog:
+        self._perceive(0)
+        self.executive.initial_plan(self.vehicle, self.model, 0)
+        self.log.plan = self.executive.plan.describe()
+        step = 0
+        while step < self.mission.spec.max_steps:
+            self._fire_events(step)
+            self._perceive(step)
+            decision = self.executive.decide(self.vehicle, self.model, step)
+            if decision.end or decision.action is None:
+                break
+            self._act(decision, step)
+            step += 1
+            if self.vehicle.battery_wh <= 0.0:
+                break
+        self._finish(step)
+        return self.log
+
+    def _act(self, decision: Decision, step: int) -> None:
+        v = self.vehicle
+        assert decision.action is not None
+        before = v.cell
+        outcome = self.truth.move(v.cell, v.heading, decision.action, step, self.rng)
+        cur = self.truth.current_at(before)
+        energy = float(
+            self.mission.energy.step_energy(
+                decision.action,
+                v.heading,
+                None if cur is None else np.asarray(cur.direction),
+                0.0 if cur is None else cur.strength,
+            )
+        )
+        v.cell, v.heading = outcome.cell, outcome.heading
+        v.battery_wh = max(0.0, v.battery_wh - energy)
+        self.log.energy_used_wh += energy
+        self.log.trajectory.append(v.cell)
+        whale = self.truth.whale_cell(step + 1)
+        self.log.step_records.append(
+            StepRecord(
+                step=step,
+                primitive=decision.primitive,
+                action=ACTION_NAMES[decision.action],
+                cell=v.cell,
+                heading=v.heading_name,
+                battery_wh=round(v.battery_wh, 6),
+                energy_wh=round(energy, 6),
+                pushed=outcome.pushed is not None,
+                whale_cell=whale,
+            )
+        )
+        self.executive.monitor(decision, v, self.model, outcome.pushed)
+        self._inspect()
+
+    # ------------------------------------------------------------------ perception
+    def _perceive(self, step: int) -> None:
+        v = self.vehicle
+        sonar = self.mission.sonar
+        if sonar is not None and v.has("imaging_sonar"):
+            seen = sonar.detect(v.cell, self.truth.blocked)
+            new = self.model.add_blocked(seen)
+            if new:
+                self.log.events.append(
+                    EventRecord(step, "perception", f"imaging sonar detected {len(seen)} blocked cells")
+                )
+            self.executive.perceived(self.model, new)
+        camera = self.mission.camera
+        whale = self.truth.whale_cell(step)
+        if camera is not None and whale is not None and v.has("camera"):
+            if camera.perceive(v.cell, v.heading, whale, self.rng):
+                w = self.executive.whale
+                if w.first_perceived_step is None:
+                    w.first_perceived_step = step
+                    self.log.events.append(EventRecord(step, "perception", f"whale perceived at {list(whale)}"))
+                self.model.see_whale(whale, step)
+                if self.log.step_records:
+                    self.log.step_records[-1].whale_perceived = True
+
+    def _inspect(self) -> None:
+        """Truth-side bookkeeping: pipeline cells imaged by a working sensor."""
+        pipeline = self.mission.pipeline
+        if pipeline is None or self.executive.phase == 0:
+            return
+        levels = self.adapter.sensor_levels(self.vehicle)
+        if levels is None:
+            return
+        for i, c in enumerate(pipeline.cells):
+            if i not in self.inspected and chebyshev(c, self.vehicle.cell) <= levels.view:
+                self.inspected[i] = levels.name
+
+    # ------------------------------------------------------------------ events
+    def _fire_events(self, step: int) -> None:
+        for i, ev in enumerate(self.mission.spec.events):
+            if i in self.fired:
+                continue
+            if ev.at_step is not None and ev.at_step != step:
+                continue
+            if ev.on_enter is not None and not _inside(self.vehicle.cell, ev.on_enter.lo, ev.on_enter.hi):
+                continue
+            self.fired.add(i)
+            self.log.events.append(EventRecord(step, ev.kind, self._apply(ev)))
+
+    def _apply(self, ev: object) -> str:
+        v = self.vehicle
+        if isinstance(ev, CurrentAppears):
+            cur = current_from_spec(ev.current)
+            self.truth.add_current(cur)
+            return f"{cur.name} {list(cur.lo)}..{list(cur.hi)} towards {ev.current.direction}, strength {cur.strength}"
+        if isinstance(ev, ObstacleAppears):
+            ob = Obstacle(ev.obstacle.lo, ev.obstacle.hi)
+            cells = [c for c in ob.cells if c != v.cell]
+            self.truth.blocked.update(cells)
+            self.truth.obstacles.append(ob)
+            return f"obstacle {list(ob.lo)}..{list(ob.hi)}"
+        if isinstance(ev, SensorFails):
+            cap = {"camera_fails": "camera", "sonar_fails": "imaging_sonar"}.get(ev.kind, ev.capability)
+            assert cap is not None
+            v.capabilities[cap] = False
+            return f"{cap} failed"
+        if isinstance(ev, BatteryDrops):
+            v.battery_wh = min(v.battery_wh, ev.to_wh)
+            return f"battery dropped to {ev.to_wh} Wh"
+        raise TypeError(f"unknown event {ev!r}")
+
+    # ------------------------------------------------------------------ results
+    def _finish(self, step: int) -> None:
+        log, ex, v = self.log, self.executive, self.vehicle
+        log.steps = step
+        log.replans = list(ex.replans)
+        log.plan = log.plan or ex.plan.describe()
+        if v.cell[2] == 0 and v.mode == Mode.RUNNING:
+            v.mode = Mode.SURFACED
+        outcome, reason = self._outcome(step)
+        log.outcome, log.reason = outcome, reason  # type: ignore[assignment]
+        if self.mission.pipeline is not None:
+            n = len(self.mission.pipeline.cells)
+            log.pipeline = {
+                "inspected_fraction": round(len(self.inspected) / n, 4),
+                "inspected_with": sorted(set(self.inspected.values())),
+                "reached_end": ex.pipeline_done,
+            }
+        if self.mission.kind == "whale_tracking":
+            log.whale = self._whale_summary()
+
+    def _outcome(self, step: int) -> tuple[str, str]:
+        ex, v = self.executive, self.vehicle
+        if v.battery_wh <= 0.0:
+            return "failed", f"battery exhausted at step {step}, at {list(v.cell)}"
+        if ex.status.outcome is not None:
+            return ex.status.outcome, ex.status.reason
+        if self.mission.pipeline is not None:
+            if ex.pipeline_done and ex.current is None:
+                return "completed", "pipeline inspected from the entrance to the end; surfaced"
+            if step >= self.mission.spec.max_steps:
+                return "failed", f"max_steps ({step}) reached before the pipeline's end"
+            return "failed", "the plan ended before the pipeline's end was reached"
+        return self._whale_outcome(step)
+
+    def _whale_outcome(self, step: int) -> tuple[str, str]:
+        w = self.executive.whale
+        m = self.mission.spec.mission
+        need = int(getattr(m, "min_tracking_steps", 1))
+        if self._collided():
+            return "failed", "the vehicle hit the whale"
+        if w.tracking_steps >= need:
+            if w.lost_step is None:
+                return "completed", f"followed the whale for {w.tracking_steps} steps"
+            return "completed", (
+                f"followed the whale for {w.tracking_steps} steps, lost it at step "
+                f"{w.lost_step} and returned to the start"
+            )
+        if w.first_perceived_step is None:
+            return "failed", "the whale was never perceived"
+        return "failed", (
+            f"track lost at step {w.lost_step} after {w.tracking_steps} steps of following "
+            f"(fewer than {need}); returned to the start"
+            if w.lost_step is not None
+            else f"followed for only {w.tracking_steps} steps (fewer than {need})"
+        )
+
+    def _collided(self) -> bool:
+        return any(r.whale_cell is not None and r.whale_cell == r.cell for r in self.log.step_records)
+
+    def _whale_summary(self) -> dict[str, object]:
+        w = self.executive.whale
+        start = self.mission.spec.world.start
+        after = self.log.trajectory[w.lost_step :] if w.lost_step is not None else []
+        returned = w.lost_step is not None and any(c == start for c in after)
+        dists = [
+            chebyshev(r.cell, r.whale_cell)
+            for r in self.log.step_records
+            if r.whale_cell is not None and r.primitive.startswith("followTarget")
+        ]
+        return {
+            "first_perceived_step": w.first_perceived_step,
+            "tracking_steps": w.tracking_steps,
+            "track_lost_step": w.lost_step,
+            "returned_to_start": returned,
+            "mean_follow_distance": round(float(np.mean(dists)), 4) if dists else None,
+            "whale_path": [list(self.truth.whale_cell(t) or ()) for t in range(self.log.steps + 1)],
+        }
+
+    def final_scene(self) -> SceneInfo:
+        """The scene as it ended: currents and obstacles that appeared during the run too."""
+        scene = self._scene()
+        scene.currents = [
+            {"lo": list(c.lo), "hi": list(c.hi), "direction": list(c.direction),
+             "strength": c.strength, "name": c.name}
+            for c in self.truth.currents
+        ]
+        scene.obstacles = sorted(self.truth.blocked)
+        return scene
+
+    def _scene(self) -> SceneInfo:
+        m = self.mission
+        spec = m.spec
+        area = None
+        if m.kind == "whale_tracking":
+            a = spec.mission.area  # type: ignore[union-attr]
+            area = (a.lo, a.hi)
+        return SceneInfo(
+            size=spec.world.size,
+            start=spec.world.start,
+            pipeline=m.pipeline.cells if m.pipeline else [],
+            currents=[],
+            obstacles=sorted(self.truth.blocked),
+            area=area,
+        )
+
+
+def _inside(cell: Cell, lo: Cell, hi: Cell) -> bool:
+    return all(lo[i] <= cell[i] <= hi[i] for i in range(3))
+
+
+def run_mission(mission: Mission, replan: bool | None = None, seed: int | None = None) -> RunLog:
+    """Run one mission to its end and return the log."""
+    sim = Simulation(mission, replan=replan, seed=seed)
+    log = sim.run()
+    log.scene = sim.final_scene()
+    return log
