@@ -23,11 +23,19 @@ from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive, steer, steer_heading
 from auvplan.sim.log import ReplanRecord
 from auvplan.vehicle import Mode, VehicleState
-from auvplan.world.grid import HEADING_NAMES, Cell, SimpleAction, action_effect, heading_index
+from auvplan.world.grid import (
+    HEADING_NAMES,
+    Cell,
+    SimpleAction,
+    action_effect,
+    chebyshev,
+    heading_index,
+)
 from auvplan.world.model import WorldModel
 
 INSTANT = ("initializeVehicle", "alarm", "stopVehicle")
 MAX_REPLANS_PER_STEP = 3
+SAFETY_RADIUS = 1  # followTarget never moves within this Chebyshev distance of the whale
 
 
 @dataclass
@@ -326,11 +334,16 @@ class Executive:
             self.pending = "obstacle detected on the planned path by the imaging sonar"
 
     def monitor(
-        self, decision: Decision, vehicle: VehicleState, model: WorldModel, pushed: Cell | None
+        self,
+        decision: Decision,
+        origin: Cell,
+        vehicle: VehicleState,
+        model: WorldModel,
+        pushed: Cell | None,
     ) -> None:
         """The status monitor: compare the outcome with the plan's expectation, update the
         world model with the drift felt and the mission progress, flag what needs a replan."""
-        model.feel_current(vehicle.cell, pushed)
+        model.feel_current(origin, vehicle.cell, pushed)
         if self.mission.pipeline is not None:
             levels = self.adapter.sensor_levels(vehicle)
             view = levels.view if levels is not None else -1
@@ -436,7 +449,7 @@ class WhaleFollower:
         from auvplan.adapter.whale import dominant_direction
 
         direction, speed = dominant_direction(velocity)
-        key = (direction, round(speed * 4) / 4)
+        key = (direction, round(speed * 2) / 2)
         if key == self.key:
             return
         cause = "whale perceived: follow policy" if self.key is None else (
@@ -455,6 +468,6 @@ class WhaleFollower:
         area = self.mission.spec.mission.area  # type: ignore[union-attr]
         inside = all(area.lo[i] <= nxt[i] <= area.hi[i] for i in range(3))
         self.tracking_steps += 1
-        if not inside or nxt == whale:
+        if not inside or chebyshev(nxt, whale) <= SAFETY_RADIUS:
             return int(SimpleAction.HOVER)
         return a

@@ -115,7 +115,8 @@ class MissionAdapter:
         assert isinstance(m, PipelineMission)
         rewards = PipelineRewardSpec(m.rewards.entrance, m.rewards.completion, m.rewards.energy_per_wh)
         pm = build_pipeline_mdp(
-            self.mission.grid, model, sensor, rewards, self.mission.energy, self.spec.gamma, phase
+            self.mission.grid, model, sensor, rewards, self.mission.energy, self.spec.gamma,
+            phase, vehicle.cell, self.spec.planning_margin,
         )
         s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
         warm = self._warm if self._warm is not None and self._warm.shape == (pm.mdp.n_states,) else None

@@ -96,7 +96,8 @@ class Mission:
 
     def new_world_model(self) -> WorldModel:
         blocked = {c for ob in self.charted_obstacles for c in ob.cells}
-        return WorldModel(self.grid, pipeline=self.pipeline, blocked=blocked)
+        spread = self.spec.adapter.current_spread
+        return WorldModel(self.grid, pipeline=self.pipeline, blocked=blocked, current_spread=spread)
 
     def new_vehicle(self) -> VehicleState:
         v = self.spec.vehicle

@@ -89,7 +89,7 @@ class PipelineRewards(_Strict):
     drift_1: float = 0.5
     drift_2: float = 0.25
     lost: float = -2.0
-    completion: float = 10.0
+    completion: float = 100.0
     energy_per_wh: Annotated[float, Field(ge=0.0)] = 0.03
 
 
@@ -237,6 +237,8 @@ class AdapterSpec(_Strict):
     max_plan_steps: Annotated[int, Field(ge=1)] = 400
     replan: bool = True
     patience: Annotated[int, Field(ge=1)] = 6
+    current_spread: Annotated[int, Field(ge=0, le=10)] = 3
+    planning_margin: Annotated[int, Field(ge=1)] | None = 6
 
 
 class MissionFile(_Strict):

@@ -14,7 +14,7 @@ world:
 vehicle:
   battery_wh: 1500
   sensors:
-    camera: {range: 6, fov_deg: 120, detection_prob: 0.25}
+    camera: {range: 6, fov_deg: 180, detection_prob: 0.25}
 mission:
   type: whale_tracking
   whale:
@@ -22,10 +22,10 @@ mission:
     speed: 0.5
     loop: true
   area: {lo: [1, 2, 5], hi: [28, 27, 15]}
-  standoff: [2, 3]
+  standoff: [2, 4]
   track_timeout: 10
   wait_timeout: 120
-  min_tracking_steps: 40
+  min_tracking_steps: 60
 plan: auto
 adapter:
   algorithm: value_iteration

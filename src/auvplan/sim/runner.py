@@ -99,7 +99,7 @@ class Simulation:
                 whale_cell=whale,
             )
         )
-        self.executive.monitor(decision, v, self.model, outcome.pushed)
+        self.executive.monitor(decision, before, v, self.model, outcome.pushed)
         self._inspect()
 
     # ------------------------------------------------------------------ perception

@@ -19,17 +19,31 @@ from auvplan.world.objects import Pipeline
 
 @dataclass
 class BelievedCurrent:
-    """A current the vehicle has felt: the cells it believes it covers, its direction and the
-    strength estimated as pushes / steps spent inside it."""
+    """A current the vehicle has felt: the cells it believes the current covers, its
+    direction, and per-cell counts of the steps spent there and the pushes felt.
+
+    Strength of a cell: pushes / steps measured in that cell (the maximum-likelihood value of
+    the push probability); a believed cell not yet visited is assumed as strong as the
+    strongest cell measured (the cautious guess: a current is a coherent body of water).
+    """
 
     direction: Cell
     cells: set[Cell] = field(default_factory=set)
-    pushes: int = 0
-    visits: int = 0
+    pushes: dict[Cell, int] = field(default_factory=dict)
+    visits: dict[Cell, int] = field(default_factory=dict)
 
     @property
     def strength(self) -> float:
-        return self.pushes / self.visits if self.visits else 0.0
+        return max((self.pushes.get(c, 0) / n for c, n in self.visits.items()), default=0.0)
+
+    def strength_at(self, cell: Cell) -> float:
+        n = self.visits.get(cell, 0)
+        return self.pushes.get(cell, 0) / n if n else self.strength
+
+    def record(self, cell: Cell, pushed: bool) -> None:
+        self.visits[cell] = self.visits.get(cell, 0) + 1
+        if pushed:
+            self.pushes[cell] = self.pushes.get(cell, 0) + 1
 
 
 @dataclass
@@ -38,7 +52,7 @@ class WhaleTrack:
     sighting kept, which averages out the whale's cell-by-cell motion."""
 
     sightings: list[tuple[Cell, int]]
-    keep: int = 8
+    keep: int = 4
 
     @property
     def cell(self) -> Cell:
@@ -93,37 +107,37 @@ class WorldModel:
             self.version += 1
         return bool(new)
 
-    def feel_current(self, cell: Cell, pushed: Cell | None) -> bool:
-        """Update the current belief after a step that ended in `cell`.
+    def feel_current(self, origin: Cell, cell: Cell, pushed: Cell | None) -> bool:
+        """Update the current belief after a step from `origin` that ended in `cell`.
 
-        `pushed` is the drift direction the status monitor measured, or None when the
-        vehicle arrived where it meant to. True if the belief changed the known region.
+        `pushed` is the drift the status monitor measured, or None when the vehicle arrived
+        where it meant to. The push acted on the step started in `origin` (the current at
+        the cell the vehicle left, as in the simulator), so the counts go to `origin`; a new
+        push also marks the cells within `current_spread` of it as believed current.
+        Returns True when the believed region grew.
         """
         for cur in self.currents:
-            if cell in cur.cells:
-                cur.visits += 1
-                cur.pushes += pushed == cur.direction
+            if origin in cur.cells:
+                cur.record(origin, pushed == cur.direction)
         if pushed is None:
             return False
         cur = next((c for c in self.currents if c.direction == pushed), None)
         if cur is None:
-            cur = BelievedCurrent(pushed, pushes=1, visits=1)
+            cur = BelievedCurrent(pushed)
+            cur.record(origin, True)
             self.currents.append(cur)
+        r = self.current_spread
         region = {
             (x, y, z)
-            for x in range(cell[0] - self.current_spread, cell[0] + self.current_spread + 1)
-            for y in range(cell[1] - self.current_spread, cell[1] + self.current_spread + 1)
-            for z in range(cell[2] - self.current_spread, cell[2] + self.current_spread + 1)
+            for x in range(origin[0] - r, origin[0] + r + 1)
+            for y in range(origin[1] - r, origin[1] + r + 1)
+            for z in range(origin[2] - r, origin[2] + r + 1)
             if self.grid.contains((x, y, z))
         }
-        # the drift acted on the cell before the push too
-        origin = tuple(cell[i] - pushed[i] for i in range(3))
-        if self.grid.contains(origin):  # type: ignore[arg-type]
-            region.add(origin)  # type: ignore[arg-type]
         new = region - cur.cells
         cur.cells |= new
         self.version += 1
-        return True
+        return bool(new)
 
     def see_whale(self, cell: Cell, step: int) -> None:
         if self.whale is None:
@@ -146,9 +160,10 @@ class WorldModel:
         for cur in self.currents:
             if not cur.cells:
                 continue
-            idx = self.grid.cell_index(np.array(sorted(cur.cells)))
+            cells = sorted(cur.cells)
+            idx = self.grid.cell_index(np.array(cells))
             direction[idx] = cur.direction
-            strength[idx] = max(cur.strength, 0.05)
+            strength[idx] = [max(cur.strength_at(c), 0.05) for c in cells]
         return direction, strength
 
     def near_blocked(self, cell: Cell, radius: int) -> bool:
