@@ -116,6 +116,7 @@ class Executive:
         self._cursor = 0
         self._started = False
         self._deviated = False
+        self._recovering = 0
         self._taken = 0
         self.whale = WhaleFollower(mission, adapter, self.replans.append)
 
@@ -203,6 +204,9 @@ class Executive:
                 if self.pending is None:
                     self.pending = self.whale.failure or f"{prim.describe()} failed"
                 continue
+            if decision.expected is not None and (problem := self._battery_short(prim, vehicle)):
+                self.pending = problem
+                continue
             if self.next_cell_blocked(decision, vehicle, model):
                 self.pending = (
                     f"capability check failed for {prim.describe()}: the next cell is known "
@@ -214,6 +218,7 @@ class Executive:
     def _start(self, prim: Primitive, vehicle: VehicleState) -> None:
         self._started = True
         self._deviated = False
+        self._recovering = 0
         self._taken = 0
         self._cursor = 0
         if prim.steps is not None:
@@ -263,20 +268,21 @@ class Executive:
         return self._taken
 
     def _recover(self, prim: Primitive, vehicle: VehicleState) -> Decision | None:
-        """No replanner: steer back to the primitive's target in closed loop, with patience."""
-        target = self._steps[-1] if self._steps else None
-        if target is None:
-            return None
+        """No replanner: steer back in closed loop to the planned state the vehicle missed,
+        then resume the plan; give up after `patience` steps without getting there."""
+        target = self._steps[self._cursor - 1]
+        if vehicle.cell == target.cell and vehicle.heading == target.heading:
+            self._deviated, self._recovering = False, 0
+            return self._next_step(prim, vehicle, None, 0)  # type: ignore[arg-type]
         a = steer(vehicle.cell, vehicle.heading, target.cell)
         if a is None:
             a = steer_heading(vehicle.heading, target.heading)
-        if a is None:
-            return None
-        self._taken += 1
-        if self._taken > len(self._steps) + self.mission.spec.adapter.patience:
+        self._recovering += 1
+        if a is None or self._recovering > self.mission.spec.adapter.patience:
             self.pending = (
-                f"{prim.describe()} could not be completed: after {self._taken - 1} steps the "
-                f"vehicle is at {list(vehicle.cell)}, not {list(target.cell)}"
+                f"{prim.describe()} could not be completed: {self._recovering - 1} steps spent "
+                f"steering back to {list(target.cell)} {HEADING_NAMES[target.heading]}, the "
+                f"vehicle is at {list(vehicle.cell)}"
             )
             return Decision(None, prim.describe())
         return Decision(a, prim.describe(), None)
@@ -305,6 +311,20 @@ class Executive:
                 f"surfacing and reserve, {vehicle.battery_wh:.1f} Wh left"
             )
         return None
+
+    def _battery_short(self, prim: Primitive, vehicle: VehicleState) -> str | None:
+        """The battery part of the capability check, for the rest of a running primitive."""
+        if prim.name in ("surface", "emergencySurface"):
+            return None
+        rest = self._steps[self._cursor - 1 :]
+        need = self._energy(rest, vehicle) + self.mission.reserve_wh
+        need += self.mission.energy.surface_energy(rest[-1].cell[2] if rest else vehicle.cell[2])
+        if need <= vehicle.battery_wh:
+            return None
+        return (
+            f"capability check failed for {prim.describe()}: the rest needs {need:.1f} Wh with "
+            f"surfacing and reserve, {vehicle.battery_wh:.1f} Wh left"
+        )
 
     def _energy(self, steps: list[PlannedStep], vehicle: VehicleState) -> float:
         if not steps:
