@@ -299,8 +299,10 @@ class Executive:
             return f"capability check failed for {prim.describe()}: {', '.join(missing)} failed"
         if prim.name not in INSTANT and vehicle.mode == Mode.OFF:
             return f"capability check failed for {prim.describe()}: vehicle not initialized"
-        steps = prim.steps if prim.steps is not None else expand(
-            prim, vehicle.cell, vehicle.heading, self.mission
+        steps = (
+            prim.steps
+            if prim.steps is not None
+            else expand(prim, vehicle.cell, vehicle.heading, self.mission)
         )
         need = self._energy(steps, vehicle) + self.mission.reserve_wh
         end_depth = steps[-1].cell[2] if steps else vehicle.cell[2]
@@ -333,11 +335,17 @@ class Executive:
         actions = np.array([s.action for s in steps])
         return float(self.mission.energy.step_energy(actions, np.array(heads)).sum())
 
-    def next_cell_blocked(self, decision: Decision, vehicle: VehicleState, model: WorldModel) -> bool:
+    def next_cell_blocked(
+        self, decision: Decision, vehicle: VehicleState, model: WorldModel
+    ) -> bool:
         if decision.action is None:
             return False
         delta, _ = action_effect(decision.action, vehicle.heading)
-        nxt = (vehicle.cell[0] + int(delta[0]), vehicle.cell[1] + int(delta[1]), vehicle.cell[2] + int(delta[2]))
+        nxt = (
+            vehicle.cell[0] + int(delta[0]),
+            vehicle.cell[1] + int(delta[1]),
+            vehicle.cell[2] + int(delta[2]),
+        )
         return nxt != vehicle.cell and nxt in model.blocked
 
     def plan_blocked(self, model: WorldModel) -> bool:
@@ -472,8 +480,10 @@ class WhaleFollower:
         key = (direction, round(speed * 2) / 2)
         if key == self.key:
             return
-        cause = "whale perceived: follow policy" if self.key is None else (
-            f"whale course estimate changed to {list(direction)} at {key[1]} cells/step"
+        cause = (
+            "whale perceived: follow policy"
+            if self.key is None
+            else (f"whale course estimate changed to {list(direction)} at {key[1]} cells/step")
         )
         wm, policy, record = self.adapter.whale_policy(velocity, cause, step)
         self.record(record)  # type: ignore[operator]
@@ -484,7 +494,8 @@ class WhaleFollower:
         rel = tuple(vehicle.cell[i] - whale[i] for i in range(3))
         a = int(self.policy[self.wmdp.encode(rel, vehicle.heading)])  # type: ignore[attr-defined]
         delta, _ = action_effect(a, vehicle.heading)
-        nxt = tuple(vehicle.cell[i] + int(delta[i]) for i in range(3))
+        c = vehicle.cell
+        nxt = (c[0] + int(delta[0]), c[1] + int(delta[1]), c[2] + int(delta[2]))
         area = self.mission.spec.mission.area  # type: ignore[union-attr]
         inside = all(area.lo[i] <= nxt[i] <= area.hi[i] for i in range(3))
         self.tracking_steps += 1

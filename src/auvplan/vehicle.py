@@ -20,7 +20,7 @@ The battery drains by E every step; the vehicle dies at 0 Wh.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,7 +30,7 @@ from auvplan.world.grid import HEADING_NAMES, Cell, SimpleAction, action_effect
 DEFAULT_CAPABILITIES = ("thrusters", "camera", "imaging_sonar", "pressure_sensor", "imu")
 
 
-class Mode(str, Enum):
+class Mode(StrEnum):
     OFF = "off"
     INITIALIZED = "initialized"
     RUNNING = "running"

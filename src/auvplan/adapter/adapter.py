@@ -55,8 +55,13 @@ def solve(mdp: TabularMDP, spec: Any, start: int, seed: int, V0: Any = None) -> 
     """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`)."""
     alg = spec.algorithm
     if alg in ("value_iteration", "gauss_seidel"):
-        variant = "gauss-seidel" if alg == "gauss_seidel" else "jacobi"
-        r = value_iteration(mdp, epsilon=spec.epsilon, max_iter=spec.max_iter, variant=variant, V0=V0)
+        r = value_iteration(
+            mdp,
+            epsilon=spec.epsilon,
+            max_iter=spec.max_iter,
+            variant="gauss-seidel" if alg == "gauss_seidel" else "jacobi",
+            V0=V0,
+        )
         return Solution(r.policy, r.V, r.iterations)
     if alg == "policy_iteration":
         r = policy_iteration(mdp, max_iter=spec.max_iter)
@@ -113,13 +118,26 @@ class MissionAdapter:
             return self._infeasible(cause, step, t0, 0, reason)
         m = self.mission.spec.mission
         assert isinstance(m, PipelineMission)
-        rewards = PipelineRewardSpec(m.rewards.entrance, m.rewards.completion, m.rewards.energy_per_wh)
+        rewards = PipelineRewardSpec(
+            m.rewards.entrance, m.rewards.completion, m.rewards.energy_per_wh
+        )
         pm = build_pipeline_mdp(
-            self.mission.grid, model, sensor, rewards, self.mission.energy, self.spec.gamma,
-            phase, vehicle.cell, self.spec.planning_margin,
+            self.mission.grid,
+            model,
+            sensor,
+            rewards,
+            self.mission.energy,
+            self.spec.gamma,
+            phase,
+            vehicle.cell,
+            self.spec.planning_margin,
         )
         s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
-        warm = self._warm if self._warm is not None and self._warm.shape == (pm.mdp.n_states,) else None
+        warm = (
+            self._warm
+            if self._warm is not None and self._warm.shape == (pm.mdp.n_states,)
+            else None
+        )
         sol = solve(pm.mdp, self.spec, s0, self.seed + self._calls, warm)
         self._calls += 1
         if sol.V is not None:
@@ -141,8 +159,14 @@ class MissionAdapter:
         phases = [p for p, _ in _phases(pm, steps)]
         plan = pipeline_plan(planned, phases, sensor.name)
         record = ReplanRecord(
-            cause, step, time.perf_counter() - t0, n, self.spec.algorithm,
-            len(plan.primitives), True, sol.iterations,
+            cause,
+            step,
+            time.perf_counter() - t0,
+            n,
+            self.spec.algorithm,
+            len(plan.primitives),
+            True,
+            sol.iterations,
         )
         return ReplanResult(plan, record, sensor=sensor.name)
 
@@ -179,15 +203,28 @@ class MissionAdapter:
         assert camera is not None
         r = m.rewards
         spec = WhaleRewardSpec(
-            r.standoff, r.too_close, r.collision, r.far, r.out_of_view, r.energy_per_wh,
+            r.standoff,
+            r.too_close,
+            r.collision,
+            r.far,
+            r.out_of_view,
+            r.energy_per_wh,
             m.standoff,
         )
         direction, speed = dominant_direction(velocity)
-        wm = build_whale_mdp(m.window, direction, speed, camera, spec, self.mission.energy, self.spec.gamma)
+        wm = build_whale_mdp(
+            m.window, direction, speed, camera, spec, self.mission.energy, self.spec.gamma
+        )
         sol = solve(wm.mdp, self.spec, 0, self.seed + self._calls)
         self._calls += 1
         record = ReplanRecord(
-            cause, step, time.perf_counter() - t0, wm.mdp.n_states, self.spec.algorithm, 1, True,
+            cause,
+            step,
+            time.perf_counter() - t0,
+            wm.mdp.n_states,
+            self.spec.algorithm,
+            1,
+            True,
             sol.iterations,
         )
         return wm, sol.policy, record
@@ -204,7 +241,8 @@ def rollout(
     believed current may hold the vehicle back, the plan still states where the action is
     meant to go, and the status monitor reports when it does not get there.
     """
-    s, seen, out = s0, {s0}, []
+    s, seen = s0, {s0}
+    out: list[tuple[int, int]] = []
     term = mdp.terminal_mask
     for _ in range(max_steps):
         if term[s]:
@@ -243,7 +281,7 @@ def pipeline_plan(planned: list[PlannedStep], phases: list[int], sensor: str) ->
     """Group planned simple actions into primitives: depth, goto, trackPipeline, hover."""
     _fix_done_step(planned)
     prims: list[Primitive] = []
-    for step, phase in zip(planned, phases):
+    for step, phase in zip(planned, phases, strict=True):
         kind = _kind(step.action, phase)
         if prims and prims[-1].name == kind and prims[-1].steps is not None:
             prims[-1].steps.append(step)

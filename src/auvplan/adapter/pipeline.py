@@ -68,7 +68,7 @@ class SensorLevels:
         return len(self.levels) - 1
 
     def level(self, offset: NDArray[np.int64]) -> NDArray[np.float64]:
-        table = np.array(self.levels + (self.lost,))
+        table = np.array((*self.levels, self.lost))
         return table[np.minimum(offset, len(self.levels))]
 
 
@@ -152,7 +152,9 @@ class PipelineMDP:
         return box.phase, (box.lo[0] + x, box.lo[1] + y, box.lo[2] + z), heading
 
 
-def leg_done(pipeline: Pipeline, view: int, phase: int, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
+def leg_done(
+    pipeline: Pipeline, view: int, phase: int, cells: NDArray[np.int64]
+) -> NDArray[np.bool_]:
     """Which cells complete `phase` (0: reaching the entrance; j + 1: the end of leg j)."""
     if phase == 0:
         return np.all(cells == np.asarray(pipeline.entrance), axis=-1)
@@ -207,7 +209,9 @@ def build_pipeline_mdp(
     cur_dir, cur_str = model.current_fields()
     K = 2 if bool(np.any(cur_str > 0)) else 1
     parts = [
-        _phase_arrays(box, boxes, grid, pipeline, blocked, cur_dir, cur_str, K, sensor, rewards, energy)
+        _phase_arrays(
+            box, boxes, grid, pipeline, blocked, cur_dir, cur_str, K, sensor, rewards, energy
+        )
         for box in boxes
     ]
     S = boxes[-1].offset + boxes[-1].n_states + 1
@@ -239,7 +243,9 @@ def _move_id(delta: NDArray[np.int64]) -> NDArray[np.int64]:
     return np.argmax(eq, axis=-1)
 
 
-def _neighbours(box: PhaseBox, grid: Grid, blocked: NDArray[np.bool_], cells: NDArray[np.int64]) -> NDArray[np.int64]:
+def _neighbours(
+    box: PhaseBox, grid: Grid, blocked: NDArray[np.bool_], cells: NDArray[np.int64]
+) -> NDArray[np.int64]:
     """(m, 7) local index reached from each box cell by each unit move; a move out of the
     grid or the box or into a blocked cell leaves the vehicle where it is."""
     target = cells[:, None, :] + UNIT_MOVES[None]
@@ -280,7 +286,7 @@ def _phase_arrays(
         prob = np.stack([1.0 - p_push, p_push], axis=-1)
     else:
         succ = c1[..., None]
-        prob = np.ones(c1.shape + (1,))
+        prob = np.ones((*c1.shape, 1))
     succ_h = np.broadcast_to(new_h[None, :, :, None], succ.shape)
 
     p = box.phase

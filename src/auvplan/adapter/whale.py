@@ -71,10 +71,12 @@ def dominant_direction(velocity: tuple[float, float, float]) -> tuple[Cell, floa
     axis = int(np.argmax(np.abs(v)))
     d = [0, 0, 0]
     d[axis] = 1 if v[axis] > 0 else -1
-    return (d[0], d[1], d[2]), float(min(1.0, np.linalg.norm(v)))
+    return (d[0], d[1], d[2]), min(1.0, float(np.linalg.norm(v)))
 
 
-def _in_view(camera: Camera, rel: NDArray[np.int64], heading: NDArray[np.int64]) -> NDArray[np.bool_]:
+def _in_view(
+    camera: Camera, rel: NDArray[np.int64], heading: NDArray[np.int64]
+) -> NDArray[np.bool_]:
     """Whether the whale (at -rel from the vehicle) is inside the camera's view."""
     t = -rel
     dist = np.sqrt((t.astype(float) ** 2).sum(-1))

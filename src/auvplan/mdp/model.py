@@ -96,9 +96,7 @@ class TabularMDP:
         if self.action_names is not None:
             names = tuple(str(n) for n in self.action_names)
             if len(names) != ns.shape[1]:
-                raise MDPError(
-                    f"action_names has {len(names)} names for {ns.shape[1]} actions"
-                )
+                raise MDPError(f"action_names has {len(names)} names for {ns.shape[1]} actions")
             self.action_names = names
         self.next_state, self.prob, self.reward, self.terminal = ns, pr, rw, term
 
@@ -210,7 +208,8 @@ class TabularMDP:
             raise MDPError(f"next_state must have shape (S, A), got {ns.shape}")
         term = None if terminal is None else np.asarray(terminal)
         names = tuple(action_names) if action_names else None
-        return cls(ns[:, :, None], np.ones(ns.shape + (1,)), reward, gamma, term, names)
+        rw = np.asarray(reward, dtype=np.float64)
+        return cls(ns[:, :, None], np.ones((*ns.shape, 1)), rw, gamma, term, names)
 
     @classmethod
     def from_dense(
@@ -314,7 +313,7 @@ def _expected_reward(R: Any, mats: list[sp.csr_matrix], n_states: int) -> NDArra
     n_actions = len(mats)
     if isinstance(R, list | tuple) and len(R) == n_actions and sp.issparse(R[0]):
         return np.column_stack(
-            [np.asarray(m.multiply(sp.csr_matrix(r)).sum(axis=1)).ravel() for m, r in zip(mats, R)]
+            [np.asarray(m.multiply(sp.csr_matrix(r)).sum(axis=1)).ravel() for m, r in zip(mats, R, strict=True)]
         )
     r = np.asarray(R, dtype=np.float64)
     if r.shape == (n_states, n_actions):

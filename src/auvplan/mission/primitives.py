@@ -5,20 +5,20 @@ executive's capability check), its parameters, and either a fixed *expansion* (t
 actions the mission adapter planned for it, with the cell and heading each should reach) or
 a target that the executive steers to in closed loop.
 
-| primitive         | parameters         | needs                       | effect                       |
-|-------------------|--------------------|-----------------------------|------------------------------|
-| initializeVehicle |                    |                             | power on: mode initialized   |
-| heading           | heading            | thrusters, imu              | turn to a compass heading    |
-| depth             | z                  | thrusters, pressure_sensor  | climb or dive to depth z     |
-| goto              | x, y               | thrusters, imu              | go to <x, y> at this depth   |
-| trackPipeline     | to (cell), sensor  | thrusters, imu, the sensor  | follow the pipeline          |
-| waitForTarget     | steps (timeout)    | camera                      | hold until the whale is seen |
-| followTarget      |                    | thrusters, imu, camera      | follow the whale             |
-| hover             | steps              | thrusters                   | hold station                 |
-| surface           |                    | thrusters, pressure_sensor  | climb to z = 0               |
-| emergencySurface  |                    | (none: it must always run)  | climb to z = 0, end mission  |
-| stopVehicle       |                    |                             | stop: mode stopped           |
-| alarm             |                    |                             | report failed capabilities   |
+| primitive | parameters | needs | effect |
+| --- | --- | --- | --- |
+| initializeVehicle |  |  | power on: mode initialized |
+| heading | heading | thrusters, imu | turn to a compass heading |
+| depth | z | thrusters, pressure_sensor | climb or dive to depth z |
+| goto | x, y | thrusters, imu | go to <x, y> at this depth |
+| trackPipeline | to (cell), sensor | thrusters, imu, the sensor | follow the pipeline |
+| waitForTarget | steps (timeout) | camera | hold until the whale is seen |
+| followTarget |  | thrusters, imu, camera | follow the whale |
+| hover | steps | thrusters | hold station |
+| surface |  | thrusters, pressure_sensor | climb to z = 0 |
+| emergencySurface |  | (none: it must always run) | climb to z = 0, end mission |
+| stopVehicle |  |  | stop: mode stopped |
+| alarm |  |  | report failed capabilities |
 """
 
 from __future__ import annotations
@@ -69,12 +69,10 @@ class Primitive:
     @property
     def target(self) -> Cell | None:
         t = self.params.get("to")
-        return t if isinstance(t, tuple) else None  # type: ignore[return-value]
+        return t if isinstance(t, tuple) else None
 
     def describe(self) -> str:
-        args = ", ".join(
-            f"{k}={_fmt(v)}" for k, v in self.params.items() if v is not None
-        )
+        args = ", ".join(f"{k}={_fmt(v)}" for k, v in self.params.items() if v is not None)
         if self.sensor:
             args = f"{args}, sensor={self.sensor}" if args else f"sensor={self.sensor}"
         return f"{self.name}({args})"
@@ -130,9 +128,7 @@ def steer_heading(heading: int, target_heading: int) -> int | None:
     if heading == target_heading:
         return None
     return int(
-        SimpleAction.TURN_RIGHT
-        if target_heading == (heading + 1) % 4
-        else SimpleAction.TURN_LEFT
+        SimpleAction.TURN_RIGHT if target_heading == (heading + 1) % 4 else SimpleAction.TURN_LEFT
     )
 
 

@@ -111,7 +111,9 @@ class Simulation:
             new = self.model.add_blocked(seen)
             if new:
                 self.log.events.append(
-                    EventRecord(step, "perception", f"imaging sonar detected {len(seen)} blocked cells")
+                    EventRecord(
+                        step, "perception", f"imaging sonar detected {len(seen)} blocked cells"
+                    )
                 )
             self.executive.perceived(self.model, new)
         camera = self.mission.camera
@@ -121,7 +123,9 @@ class Simulation:
                 w = self.executive.whale
                 if w.first_perceived_step is None:
                     w.first_perceived_step = step
-                    self.log.events.append(EventRecord(step, "perception", f"whale perceived at {list(whale)}"))
+                    self.log.events.append(
+                        EventRecord(step, "perception", f"whale perceived at {list(whale)}")
+                    )
                 self.model.see_whale(whale, step)
                 if self.log.step_records:
                     self.log.step_records[-1].whale_perceived = True
@@ -145,7 +149,9 @@ class Simulation:
                 continue
             if ev.at_step is not None and ev.at_step != step:
                 continue
-            if ev.on_enter is not None and not _inside(self.vehicle.cell, ev.on_enter.lo, ev.on_enter.hi):
+            if ev.on_enter is not None and not _inside(
+                self.vehicle.cell, ev.on_enter.lo, ev.on_enter.hi
+            ):
                 continue
             self.fired.add(i)
             self.log.events.append(EventRecord(step, ev.kind, self._apply(ev)))
@@ -155,7 +161,10 @@ class Simulation:
         if isinstance(ev, CurrentAppears):
             cur = current_from_spec(ev.current)
             self.truth.add_current(cur)
-            return f"{cur.name} {list(cur.lo)}..{list(cur.hi)} towards {ev.current.direction}, strength {cur.strength}"
+            return (
+                f"{cur.name} {list(cur.lo)}..{list(cur.hi)} towards {ev.current.direction}, "
+                f"strength {cur.strength}"
+            )
         if isinstance(ev, ObstacleAppears):
             ob = Obstacle(ev.obstacle.lo, ev.obstacle.hi)
             cells = [c for c in ob.cells if c != v.cell]
@@ -163,7 +172,9 @@ class Simulation:
             self.truth.obstacles.append(ob)
             return f"obstacle {list(ob.lo)}..{list(ob.hi)}"
         if isinstance(ev, SensorFails):
-            cap = {"camera_fails": "camera", "sonar_fails": "imaging_sonar"}.get(ev.kind, ev.capability)
+            cap = {"camera_fails": "camera", "sonar_fails": "imaging_sonar"}.get(
+                ev.kind, ev.capability
+            )
             assert cap is not None
             v.capabilities[cap] = False
             return f"{cap} failed"
@@ -229,7 +240,9 @@ class Simulation:
         )
 
     def _collided(self) -> bool:
-        return any(r.whale_cell is not None and r.whale_cell == r.cell for r in self.log.step_records)
+        return any(
+            r.whale_cell is not None and r.whale_cell == r.cell for r in self.log.step_records
+        )
 
     def _whale_summary(self) -> dict[str, object]:
         w = self.executive.whale
@@ -254,8 +267,13 @@ class Simulation:
         """The scene as it ended: currents and obstacles that appeared during the run too."""
         scene = self._scene()
         scene.currents = [
-            {"lo": list(c.lo), "hi": list(c.hi), "direction": list(c.direction),
-             "strength": c.strength, "name": c.name}
+            {
+                "lo": list(c.lo),
+                "hi": list(c.hi),
+                "direction": list(c.direction),
+                "strength": c.strength,
+                "name": c.name,
+            }
             for c in self.truth.currents
         ]
         scene.obstacles = sorted(self.truth.blocked)

@@ -59,7 +59,7 @@ def action_effect(
     a = np.asarray(action, dtype=np.int64)
     h = np.asarray(heading, dtype=np.int64)
     a, h = np.broadcast_arrays(a, h)
-    delta = np.zeros(a.shape + (3,), dtype=np.int64)
+    delta = np.zeros((*a.shape, 3), dtype=np.int64)
     fwd = HEADING_VECTORS[h]
     delta = np.where((a == SimpleAction.FORWARD)[..., None], fwd, delta)
     delta = np.where((a == SimpleAction.BACKWARD)[..., None], -fwd, delta)

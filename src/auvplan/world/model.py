@@ -82,9 +82,9 @@ class WhaleTrack:
         v = self.velocity
         c = self.cell
         return (
-            int(round(c[0] + v[0] * dt)),
-            int(round(c[1] + v[1] * dt)),
-            int(round(c[2] + v[2] * dt)),
+            round(c[0] + v[0] * dt),
+            round(c[1] + v[1] * dt),
+            round(c[2] + v[2] * dt),
         )
 
 
@@ -121,11 +121,12 @@ class WorldModel:
                 cur.record(origin, pushed == cur.direction)
         if pushed is None:
             return False
-        cur = next((c for c in self.currents if c.direction == pushed), None)
-        if cur is None:
-            cur = BelievedCurrent(pushed)
-            cur.record(origin, True)
-            self.currents.append(cur)
+        known = next((c for c in self.currents if c.direction == pushed), None)
+        if known is None:
+            known = BelievedCurrent(pushed)
+            known.record(origin, True)
+            self.currents.append(known)
+        cur = known
         r = self.current_spread
         region = {
             (x, y, z)

@@ -7,6 +7,7 @@ are; the vehicle's world model holds what the vehicle has perceived of them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import NDArray
@@ -84,7 +85,7 @@ class Pipeline:
     @property
     def segments(self) -> list[PipelineSegment]:
         segs, arc = [], 0
-        for a, b in zip(self.waypoints[:-1], self.waypoints[1:]):
+        for a, b in pairwise(self.waypoints):
             seg = PipelineSegment(a, b, arc)
             segs.append(seg)
             arc += seg.length

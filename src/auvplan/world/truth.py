@@ -56,7 +56,9 @@ class WorldTruth:
         return None if self.whale is None else self.whale.position(step)
 
     def free(self, cell: Cell, step: int) -> bool:
-        return self.grid.contains(cell) and cell not in self.blocked and cell != self.whale_cell(step)
+        return (
+            self.grid.contains(cell) and cell not in self.blocked and cell != self.whale_cell(step)
+        )
 
     def move(
         self, cell: Cell, heading: int, action: int, step: int, rng: np.random.Generator

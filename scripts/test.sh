@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Install auvplan into .venv with everything the tests need, then run the whole test suite.
+# Extra arguments go to pytest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+exec .venv/bin/python -m pytest "$@"
