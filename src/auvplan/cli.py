@@ -1,0 +1,397 @@
+"""The `auvplan` command line: run a mission, run the thesis demo, list scenarios, print the
+mission file schema.
+
+Exit codes: 0 success (`run`: the mission completed; `demo`: every run matched the thesis),
+1 a mission that did not complete / a run that did not match, 2 a user error (unknown
+scenario, invalid mission file, bad option): the message goes to stderr, without a
+traceback. The reference is docs/cli.md.
+
+The heavy modules (the simulator, numba, matplotlib) are imported inside the commands, so
+`auvplan --version`, `auvplan scenarios` and `auvplan schema` answer at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import re
+import sys
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from auvplan import __version__
+from auvplan.errors import AuvplanError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rich.console import Console
+
+    from auvplan.sim.log import RunLog
+
+app = typer.Typer(
+    name="auvplan",
+    help="Adaptive mission planning for autonomous underwater vehicles (AUVs).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+EXIT_OK = 0
+EXIT_MISSION = 1
+EXIT_USAGE = 2
+
+
+# ---------------------------------------------------------------------- helpers
+def _error(message: str) -> None:
+    sys.stderr.write(f"auvplan: error: {message}\n")
+    sys.stderr.flush()
+
+
+@contextlib.contextmanager
+def _user_errors() -> Iterator[None]:
+    """Turn an AuvplanError into its message on stderr and exit code 2."""
+    try:
+        yield
+    except AuvplanError as exc:
+        _error(str(exc))
+        raise typer.Exit(EXIT_USAGE) from None
+
+
+def _console(stderr: bool = False) -> Console:
+    from rich.console import Console
+
+    return Console(stderr=stderr, highlight=False)
+
+
+def _prepare_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise AuvplanError(f"--out: '{out}' exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise AuvplanError(f"--out: cannot create directory '{out}' ({exc.strerror})") from None
+
+
+def _file_stem(name: str) -> str:
+    """A mission's name made safe as a file name."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._")
+    return stem or "mission"
+
+
+_SENTENCE_END = re.compile(r"(?<=[.!?])\s+(?=[A-Z(])")
+_FIGURE_REF = re.compile(r"^Thesis figures? [\d.]+( and [\d.]+)?\.$")
+
+
+def _first_sentence(text: str) -> str:
+    """The description's first sentence; a bare figure reference ("Thesis figure 5.1.")
+    keeps the sentence after it, which says what happens."""
+    parts = _SENTENCE_END.split(" ".join(text.split()))
+    if len(parts) > 1 and _FIGURE_REF.match(parts[0]):
+        return f"{parts[0]} {parts[1]}"
+    return parts[0] if parts else ""
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(f"auvplan {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_version_callback,
+            is_eager=True,
+            help="Print the version and exit.",
+        ),
+    ] = False,
+) -> None:
+    """Adaptive mission planning for autonomous underwater vehicles (AUVs)."""
+
+
+# ---------------------------------------------------------------------- run
+@app.command()
+def run(
+    mission: Annotated[
+        str,
+        typer.Argument(
+            metavar="SCENARIO_OR_FILE",
+            help="A bundled scenario's name (see `auvplan scenarios`) or a mission file.",
+            show_default=False,
+        ),
+    ],
+    no_replan: Annotated[
+        bool, typer.Option("--no-replan", help="Run without the mission adapter's replanner.")
+    ] = False,
+    seed: Annotated[
+        int | None,
+        typer.Option("--seed", min=0, help="Random seed (default: the mission file's seed)."),
+    ] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            metavar="DIR",
+            help="Write <scenario>.png (the state evolution) and <scenario>.json there.",
+        ),
+    ] = None,
+    json_output: Annotated[
+        bool, typer.Option("--json", help="Print the run log as one JSON object, nothing else.")
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")
+    ] = False,
+) -> None:
+    """Run one mission and report how it went.
+
+    Exit code: 0 completed, 1 aborted or failed, 2 user error.
+    """
+    with _user_errors():
+        from auvplan.mission.mission import load_mission
+
+        if out is not None:
+            _prepare_out(out)
+        spec = load_mission(mission)
+        from auvplan.sim.runner import run_mission
+
+        log = run_mission(spec, replan=False if no_replan else None, seed=seed)
+        data = log.to_dict()
+        written: list[Path] = []
+        if out is not None:
+            written = _write_run(log, data, out)
+    if json_output:
+        sys.stdout.write(json.dumps(data) + "\n")
+        sys.stdout.flush()
+        if written and not quiet:
+            for p in written:
+                sys.stderr.write(f"wrote {p}\n")
+    elif not quiet:
+        _print_run(_console(), log, written)
+    raise typer.Exit(EXIT_OK if log.outcome == "completed" else EXIT_MISSION)
+
+
+def _write_run(log: RunLog, data: dict[str, Any], out: Path) -> list[Path]:
+    from auvplan.report import atomic_write_text
+    from auvplan.report.figures import plot_run
+
+    stem = _file_stem(log.scenario)
+    png = plot_run(log, out / f"{stem}.png", top_view=True)
+    js = out / f"{stem}.json"
+    atomic_write_text(js, json.dumps(data, indent=2) + "\n")
+    return [png, js]
+
+
+_OUTCOME_STYLE = {"completed": "bold green", "aborted": "bold yellow", "failed": "bold red"}
+
+
+def _print_run(console: Console, log: RunLog, written: Sequence[Path]) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    style = _OUTCOME_STYLE.get(log.outcome, "bold")
+    replanner = "on" if log.replanner else "off"
+    console.print(
+        f"[bold]{escape(log.scenario)}[/bold]  ({log.mission_type}, seed {log.seed}, "
+        f"replanner {replanner})"
+    )
+    info = Table.grid(padding=(0, 2))
+    info.add_column(style="dim", no_wrap=True)
+    info.add_column()
+    info.add_row("outcome", f"[{style}]{log.outcome}[/{style}]")
+    info.add_row("reason", escape(log.reason))
+    info.add_row("steps", str(log.steps))
+    info.add_row("energy used", f"{log.energy_used_wh:.1f} Wh of {log.battery_start_wh:.1f} Wh")
+    if log.pipeline:
+        frac = log.pipeline.get("inspected_fraction")
+        used = ", ".join(log.pipeline.get("inspected_with") or []) or "nothing"
+        if frac is not None:
+            info.add_row("inspected", f"{100 * frac:.1f} % of the pipeline (with {used})")
+    if log.whale:
+        w = log.whale
+        info.add_row("whale first seen", f"step {w.get('first_perceived_step')}")
+        info.add_row("whale followed", f"{w.get('tracking_steps')} steps")
+        info.add_row("returned to start", "yes" if w.get("returned_to_start") else "no")
+    info.add_row("plan", escape(" -> ".join(log.plan)) or "(none)")
+    console.print(info)
+
+    if log.replans:
+        table = Table(title="adapter calls", title_justify="left", show_edge=False)
+        table.add_column("#", justify="right")
+        table.add_column("step", justify="right")
+        table.add_column("cause")
+        table.add_column("ms", justify="right")
+        table.add_column("states", justify="right")
+        table.add_column("plan", justify="center")
+        n = 0
+        for r in log.replans:
+            if r.cause == "initial plan":
+                number = "-"
+            else:
+                n += 1
+                number = str(n)
+            table.add_row(
+                number,
+                str(r.step),
+                escape(r.cause),
+                f"{1000 * r.seconds:.1f}",
+                str(r.n_states),
+                "ok" if r.feasible else "[red]none[/red]",
+            )
+        console.print(table)
+    if log.events:
+        events = Table(title="events", title_justify="left", show_edge=False)
+        events.add_column("step", justify="right")
+        events.add_column("kind")
+        events.add_column("detail")
+        for e in log.events:
+            events.add_row(str(e.step), e.kind, escape(e.detail))
+        console.print(events)
+    for p in written:
+        console.print(f"wrote {escape(str(p))}")
+
+
+# ---------------------------------------------------------------------- demo
+@app.command()
+def demo(
+    out: Annotated[
+        Path, typer.Option("--out", metavar="DIR", help="Directory for figures and summaries.")
+    ] = Path("auvplan-demo"),
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="No progress bar and no table.")
+    ] = False,
+    seeds: Annotated[
+        int,
+        typer.Option(
+            "--seeds",
+            min=0,
+            help="Runs per whale scenario for the per-level statistics (0: none).",
+        ),
+    ] = 20,
+    jobs: Annotated[
+        int, typer.Option("--jobs", "-j", min=1, help="Worker processes for the runs.")
+    ] = 1,
+) -> None:
+    """Run the thesis experiments (chapter 5): figures 5.1-5.5, summary.json, summary.md.
+
+    Exit code: 0 every run matched the thesis, 1 some did not, 2 user error.
+    """
+    from auvplan.demo import count_runs, run_demo
+
+    show = not quiet and sys.stdout.isatty()
+    with _user_errors():
+        if show:
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+            )
+
+            with Progress(
+                TextColumn("[bold]demo"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                TextColumn("{task.description}"),
+                console=_console(),
+                transient=False,
+            ) as progress:
+                task = progress.add_task("", total=count_runs(seeds))
+
+                def advance(label: str) -> None:
+                    progress.update(task, advance=1, description=label)
+
+                result = run_demo(out, seeds=seeds, jobs=jobs, on_run=advance)
+        else:
+            result = run_demo(out, seeds=seeds, jobs=jobs)
+    if not quiet:
+        _print_demo(_console(), result)
+    typer.echo(str(result.summary_md))
+    raise typer.Exit(EXIT_OK if result.all_matched else EXIT_MISSION)
+
+
+def _print_demo(console: Console, result: Any) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    from auvplan.report.figures import count_replans
+
+    table = Table(show_edge=False, pad_edge=False)
+    table.add_column("scenario", no_wrap=True)
+    table.add_column("outcome", no_wrap=True, min_width=9)
+    table.add_column("steps", justify="right", min_width=5)
+    table.add_column("Wh", justify="right", min_width=6)
+    table.add_column("replans", justify="right", min_width=7)
+    table.add_column("thesis", no_wrap=True, min_width=5)
+    for r in result.results:
+        log = r.log
+        style = _OUTCOME_STYLE.get(log.outcome, "bold")
+        match = {True: "[green]match[/green]", False: "[red]DIFFERS[/red]", None: "-"}[r.matched]
+        table.add_row(
+            escape(r.key),
+            f"[{style}]{log.outcome}[/{style}]",
+            str(log.steps),
+            f"{log.energy_used_wh:.1f}",
+            str(count_replans(log)),
+            match,
+        )
+    console.print(table)
+    for s in result.whale_stats:
+        first = s.get("mean_first_perceived_step")
+        console.print(
+            f"{s['scenario']} over {s['runs']} seeds: returned to start "
+            f"{100 * (s.get('returned_to_start_rate') or 0):.0f} %, completed "
+            f"{100 * (s.get('completed_rate') or 0):.0f} %, first seen at step "
+            f"{first if first is not None else '-'}, tracked "
+            f"{s.get('mean_tracking_steps')} steps (mean)"
+        )
+
+
+# ---------------------------------------------------------------------- scenarios, schema
+@app.command()
+def scenarios() -> None:
+    """List the bundled scenarios: name and the first sentence of the description."""
+    from auvplan.mission.mission import bundled_scenarios
+    from auvplan.mission.schema import load_mission_file
+
+    found = bundled_scenarios()
+    width = max((len(n) for n in found), default=0)
+    bad = False
+    for name, path in found.items():
+        try:
+            text = _first_sentence(load_mission_file(path).description)
+        except AuvplanError as exc:
+            text = f"(invalid mission file: {str(exc).splitlines()[0]})"
+            bad = True
+        typer.echo(f"{name.ljust(width)}  {text}".rstrip())
+    if bad:
+        raise typer.Exit(EXIT_USAGE)
+
+
+@app.command()
+def schema() -> None:
+    """Print the JSON Schema of the mission file."""
+    from auvplan.mission.schema import MissionFile
+
+    typer.echo(json.dumps(MissionFile.model_json_schema(), indent=2))
+
+
+# ---------------------------------------------------------------------- entry point
+def main(argv: Sequence[str] | None = None) -> None:
+    """The `auvplan` console script."""
+    try:
+        app(args=list(argv) if argv is not None else None, prog_name="auvplan")
+    except AuvplanError as exc:  # a user error that escaped a command
+        _error(str(exc))
+        sys.exit(EXIT_USAGE)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,293 @@
+"""The thesis experiments (chapter 5) as one call: `auvplan demo`.
+
+Runs every bundled scenario (and pipeline-current a second time without the replanner),
+draws figures 5.1-5.5 and one figure for each other scenario, optionally runs the whale
+scenarios over several seeds for per-level statistics, and writes summary.json and
+summary.md. What the thesis leads one to expect of each run is in :data:`EXPECTED`, and only
+there.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from auvplan.errors import AuvplanError
+from auvplan.sim.log import RunLog
+
+__all__ = [
+    "EXPECTED",
+    "EXPERIMENTS",
+    "FIGURES",
+    "WHALE_SCENARIOS",
+    "DemoResult",
+    "Expectation",
+    "Experiment",
+    "count_runs",
+    "run_demo",
+]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One run of the demo: a bundled scenario, with the replanner on (None: as the
+    mission file says) or off."""
+
+    key: str
+    scenario: str
+    replan: bool | None = None
+
+
+@dataclass(frozen=True)
+class Expectation:
+    """What the thesis leads one to expect: `values` must equal keys of RunLog.to_dict()."""
+
+    values: dict[str, Any]
+    text: str
+
+
+EXPERIMENTS: tuple[Experiment, ...] = (
+    Experiment("pipeline-nominal", "pipeline-nominal"),
+    Experiment("pipeline-current --no-replan", "pipeline-current", replan=False),
+    Experiment("pipeline-current", "pipeline-current", replan=True),
+    Experiment("pipeline-obstacle", "pipeline-obstacle"),
+    Experiment("pipeline-camera-loss", "pipeline-camera-loss"),
+    Experiment("pipeline-sensor-loss", "pipeline-sensor-loss"),
+    Experiment("whale-p100", "whale-p100"),
+    Experiment("whale-p75", "whale-p75"),
+    Experiment("whale-p50", "whale-p50"),
+    Experiment("whale-p25", "whale-p25"),
+)
+
+#: The thesis's expected outcome per experiment (chapter 5; DESIGN.md "Domain facts").
+EXPECTED: dict[str, Expectation] = {
+    "pipeline-nominal": Expectation({"outcome": "completed"}, "completed (fig. 5.1)"),
+    "pipeline-current --no-replan": Expectation(
+        {"outcome": "failed"}, "failed: the current stops the track (fig. 5.2)"
+    ),
+    "pipeline-current": Expectation(
+        {"outcome": "completed"}, "completed: leaves the current, returns by another path (5.3)"
+    ),
+    "pipeline-obstacle": Expectation({"outcome": "completed"}, "completed around the obstacle"),
+    "pipeline-camera-loss": Expectation(
+        {"outcome": "completed"}, "completed with the imaging sonar"
+    ),
+    "pipeline-sensor-loss": Expectation({"outcome": "aborted"}, "aborted: emergency surface"),
+    "whale-p100": Expectation({"outcome": "completed"}, "completed: whale tracked (5.4)"),
+    "whale-p75": Expectation({"outcome": "completed"}, "completed: whale tracked, as 100 % (5.4)"),
+    "whale-p50": Expectation(
+        {"outcome": "completed"}, "completed: whale seen late, followed with a delay (5.5)"
+    ),
+    "whale-p25": Expectation({"returned_to_start": True}, "track lost, returns to the start (5.5)"),
+}
+
+#: (file name, experiment keys, panel titles); one key: plot_run, several: side by side.
+FIGURES: tuple[tuple[str, tuple[str, ...], tuple[str | None, ...]], ...] = (
+    ("fig5_1_pipeline_nominal.png", ("pipeline-nominal",), ("Fig. 5.1 pipeline-nominal",)),
+    (
+        "fig5_2_pipeline_current_no_replan.png",
+        ("pipeline-current --no-replan",),
+        ("Fig. 5.2 pipeline-current without the replanner",),
+    ),
+    (
+        "fig5_3_pipeline_current_replan.png",
+        ("pipeline-current",),
+        ("Fig. 5.3 pipeline-current with the replanner",),
+    ),
+    (
+        "fig5_2_5_3_pipeline_current_comparison.png",
+        ("pipeline-current --no-replan", "pipeline-current"),
+        ("pipeline-current without the replanner", "pipeline-current with the replanner"),
+    ),
+    (
+        "fig5_4_whale_p100_p75.png",
+        ("whale-p100", "whale-p75"),
+        ("Fig. 5.4 whale, perception 100 %", "Fig. 5.4 whale, perception 75 %"),
+    ),
+    (
+        "fig5_5_whale_p50_p25.png",
+        ("whale-p50", "whale-p25"),
+        ("Fig. 5.5 whale, perception 50 %", "Fig. 5.5 whale, perception 25 %"),
+    ),
+    ("pipeline-obstacle.png", ("pipeline-obstacle",), (None,)),
+    ("pipeline-camera-loss.png", ("pipeline-camera-loss",), (None,)),
+    ("pipeline-sensor-loss.png", ("pipeline-sensor-loss",), (None,)),
+)
+
+#: Battery figures: (file name, experiment key).
+ENERGY_FIGURES: tuple[tuple[str, str], ...] = (("energy_pipeline_current.png", "pipeline-current"),)
+
+WHALE_SCENARIOS: tuple[str, ...] = ("whale-p100", "whale-p75", "whale-p50", "whale-p25")
+
+DEFAULT_SEEDS = 20
+
+
+@dataclass
+class DemoResult:
+    """What `run_demo` produced."""
+
+    out: Path
+    results: list[Any]  # list[ScenarioResult]
+    whale_stats: list[dict[str, Any]] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+
+    @property
+    def all_matched(self) -> bool:
+        return all(r.matched is not False for r in self.results)
+
+    @property
+    def summary_md(self) -> Path:
+        return self.out / "summary.md"
+
+
+# ---------------------------------------------------------------------- running
+def _run_one(scenario: str, replan: bool | None, seed: int | None) -> RunLog:
+    from auvplan.mission.mission import load_mission
+    from auvplan.sim.runner import run_mission
+
+    return run_mission(load_mission(scenario), replan=replan, seed=seed)
+
+
+def _scenario_seed(scenario: str) -> int:
+    from auvplan.mission.mission import load_mission
+
+    return load_mission(scenario).spec.seed
+
+
+def _seed_jobs(seeds: int) -> list[tuple[str, int]]:
+    """(whale scenario, seed) for the statistics: seeds base .. base + seeds - 1, minus the
+    base seed, whose run the main experiments already make."""
+    jobs: list[tuple[str, int]] = []
+    if seeds <= 1:
+        return jobs
+    for name in WHALE_SCENARIOS:
+        base = _scenario_seed(name)
+        jobs += [(name, base + i) for i in range(1, seeds)]
+    return jobs
+
+
+def count_runs(seeds: int) -> int:
+    """How many mission runs `run_demo(seeds=seeds)` makes (for a progress bar)."""
+    return len(EXPERIMENTS) + (len(WHALE_SCENARIOS) * (seeds - 1) if seeds > 1 else 0)
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise AuvplanError(f"--out: '{out}' exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise AuvplanError(f"--out: cannot create directory '{out}' ({exc.strerror})") from None
+
+
+def run_demo(
+    out: str | Path = "auvplan-demo",
+    seeds: int = DEFAULT_SEEDS,
+    jobs: int = 1,
+    on_run: Callable[[str], None] | None = None,
+) -> DemoResult:
+    """Run every experiment, write the figures and summaries into `out`.
+
+    `seeds`: runs per whale scenario for the statistics (0 or 1: none beyond the main run).
+    `jobs`: worker processes (1: run here, in order). `on_run(label)` is called after each
+    mission run, for a progress bar.
+    """
+    from auvplan.report.summary import (
+        ScenarioResult,
+        whale_statistics,
+        write_summary_json,
+        write_summary_md,
+    )
+
+    if seeds < 0:
+        raise AuvplanError(f"--seeds: must be >= 0 (got {seeds})")
+    if jobs < 1:
+        raise AuvplanError(f"--jobs: must be >= 1 (got {jobs})")
+    target = Path(out)
+    _check_out(target)
+
+    tasks: list[tuple[str, str, bool | None, int | None]] = [
+        (e.key, e.scenario, e.replan, None) for e in EXPERIMENTS
+    ]
+    tasks += [(f"{name} seed {seed}", name, None, seed) for name, seed in _seed_jobs(seeds)]
+    logs = _run_all(tasks, jobs, on_run)
+
+    figure_of = {keys[0]: name for name, keys, _ in FIGURES if len(keys) == 1}
+    for name, keys, _ in FIGURES:
+        for k in keys:
+            figure_of.setdefault(k, name)
+    results = [
+        ScenarioResult(
+            key=e.key,
+            log=logs[e.key],
+            expected=EXPECTED[e.key].values if e.key in EXPECTED else {},
+            thesis=EXPECTED[e.key].text if e.key in EXPECTED else "",
+            figure=figure_of.get(e.key),
+        )
+        for e in EXPERIMENTS
+    ]
+    stats: list[dict[str, Any]] = []
+    if seeds >= 1:
+        for name in WHALE_SCENARIOS:
+            runs = [logs[name]] + [
+                logs[label] for label, sc, _, s in tasks if sc == name and s is not None
+            ]
+            stats.append(whale_statistics(name, runs))
+
+    demo = DemoResult(target, results, stats)
+    demo.files += _write_figures(target, logs)
+    demo.files.append(write_summary_json(results, target / "summary.json", stats))
+    demo.files.append(write_summary_md(results, target / "summary.md", stats))
+    return demo
+
+
+def _run_all(
+    tasks: Sequence[tuple[str, str, bool | None, int | None]],
+    jobs: int,
+    on_run: Callable[[str], None] | None,
+) -> dict[str, RunLog]:
+    logs: dict[str, RunLog] = {}
+    if jobs == 1:
+        for label, scenario, replan, seed in tasks:
+            logs[label] = _run_one(scenario, replan, seed)
+            if on_run is not None:
+                on_run(label)
+        return logs
+    # tasks go in the order given: the slow pipeline runs start first
+    with ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or 1)) as pool:
+        futures: dict[Future[RunLog], str] = {
+            pool.submit(_run_one, scenario, replan, seed): label
+            for label, scenario, replan, seed in tasks
+        }
+        try:
+            for fut in as_completed(futures):
+                label = futures[fut]
+                logs[label] = fut.result()
+                if on_run is not None:
+                    on_run(label)
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+    return logs
+
+
+def _write_figures(out: Path, logs: dict[str, RunLog]) -> list[Path]:
+    from auvplan.report.figures import plot_energy, plot_run, plot_side_by_side
+
+    files: list[Path] = []
+    for name, keys, titles in FIGURES:
+        path = out / name
+        if len(keys) == 1:
+            files.append(plot_run(logs[keys[0]], path, title=titles[0], top_view=True))
+        else:
+            files.append(
+                plot_side_by_side([logs[k] for k in keys], path, list(titles), top_view=True)
+            )
+    for name, key in ENERGY_FIGURES:
+        files.append(plot_energy(logs[key], out / name))
+    return files

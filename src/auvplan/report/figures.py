@@ -1,0 +1,656 @@
+"""Figures of mission runs in the style of the thesis (chapter 5, figures 5.1-5.5).
+
+`plot_run` draws the 3D state evolution of one run: the vehicle's path (red line, red stars
+at the cells, start and end marked), the pipeline (blue), sea currents (green triangles in
+a translucent green box, with an arrow along the flow), obstacles (grey cubes), the whale's
+path (green circles, filled where the camera perceived it), the whale's mission area
+(dashed box), replan points (orange, numbered), faults (white crosses) and the emergency
+surface point (magenta triangle). Depth grows downwards: z = 0, the surface, is at the top.
+With ``top_view=True`` a plan view (x-y, seen from above) is drawn beside the 3D view: it
+shows where a path goes round a current or an obstacle, which a 3D projection can hide.
+
+`plot_side_by_side` puts several runs in one figure (thesis 5.4: perception 100 % and 75 %;
+5.5: 50 % and 25 %; or a mission without and with the replanner); `plot_energy` draws the
+battery over the steps.
+
+Only the :class:`~auvplan.sim.log.RunLog` is read. matplotlib is imported inside the
+functions and used through :class:`matplotlib.figure.Figure` with the Agg canvas, never
+pyplot, so no global backend is switched and no window opens.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from auvplan.report import atomic_path
+from auvplan.sim.log import Cell, RunLog
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
+
+__all__ = ["count_replans", "plot_energy", "plot_run", "plot_side_by_side", "run_heading"]
+
+DPI = 120
+ELEV = 25.0
+AZIM = -60.0
+MAX_REPLAN_LABELS = 10
+MAX_CURRENT_MARKERS = 600
+
+VEHICLE = "red"
+PIPELINE = "tab:blue"
+CURRENT = "green"
+WHALE = "green"
+REPLAN = "darkorange"
+OBSTACLE = "dimgray"
+EMERGENCY = "magenta"
+FAULT = "black"
+
+Coords = tuple[list[float], ...]
+
+
+# ---------------------------------------------------------------------- public API
+def count_replans(log: RunLog) -> int:
+    """Adapter calls after the initial plan (the initial plan is not a replan)."""
+    return sum(1 for r in log.replans if r.cause != "initial plan")
+
+
+def run_heading(log: RunLog, title: str | None = None) -> tuple[str, str]:
+    """(first line, second line) of a run's figure title."""
+    head = title if title is not None else _default_name(log)
+    n = count_replans(log)
+    stats = (
+        f"{log.outcome} | {log.steps} steps | {log.energy_used_wh:.1f} Wh | "
+        f"{n} replan{'s' if n != 1 else ''}"
+    )
+    if log.whale is not None and log.whale.get("tracking_steps") is not None:
+        stats += f" | tracked {log.whale['tracking_steps']} steps"
+    return head, stats
+
+
+def plot_run(
+    log: RunLog, path: str | Path, title: str | None = None, top_view: bool = False
+) -> Path:
+    """Write the 3D state-evolution figure of one run to `path` (PNG). Returns the path.
+
+    `top_view`: draw a plan view (x-y) beside the 3D view.
+    """
+    fig = _new_figure((14.5, 7.2) if top_view else (8.6, 7.4))
+    head, stats = run_heading(log, title)
+    if top_view:
+        gs = fig.add_gridspec(1, 2, width_ratios=(1.25, 1.0), wspace=0.08)
+        ax = fig.add_subplot(gs[0, 0], projection="3d")
+        handles = _draw_run(ax, log, 3)
+        plan = fig.add_subplot(gs[0, 1])
+        for label, hnd in _draw_run(plan, log, 2).items():
+            handles.setdefault(label, hnd)
+        plan.set_title("plan view (from above)", fontsize=10)
+        fig.suptitle(f"{head}\n{stats}", fontsize=12)
+        _legend(fig, handles, ncol=min(len(handles), 7))
+    else:
+        ax = fig.add_subplot(1, 1, 1, projection="3d")
+        handles = _draw_run(ax, log, 3)
+        ax.set_title(f"{head}\n{stats}", fontsize=11)
+        _legend(fig, handles, ncol=4)
+    return _save(fig, path)
+
+
+def plot_side_by_side(
+    logs: Sequence[RunLog],
+    path: str | Path,
+    titles: Sequence[str | None] | None = None,
+    top_view: bool = False,
+) -> Path:
+    """Write several runs side by side in one PNG (one 3D panel each, a shared legend).
+
+    `top_view`: a plan view (x-y) under each 3D panel.
+    """
+    if not logs:
+        raise ValueError("plot_side_by_side needs at least one run log")
+    names: list[str | None] = list(titles) if titles is not None else [None] * len(logs)
+    if len(names) != len(logs):
+        raise ValueError(f"{len(logs)} run logs but {len(names)} titles")
+    n = len(logs)
+    rows = 2 if top_view else 1
+    fig = _new_figure((7.2 * n, 12.6 if top_view else 7.0))
+    gs = fig.add_gridspec(
+        rows, n, height_ratios=(1.15, 1.0) if top_view else None, hspace=0.12, wspace=0.05
+    )
+    handles: dict[str, Any] = {}
+    for i, (log, name) in enumerate(zip(logs, names, strict=True)):
+        ax = fig.add_subplot(gs[0, i], projection="3d")
+        for label, hnd in _draw_run(ax, log, 3).items():
+            handles.setdefault(label, hnd)
+        head, stats = run_heading(log, name)
+        ax.set_title(f"{head}\n{stats}", fontsize=11)
+        if top_view:
+            plan = fig.add_subplot(gs[1, i])
+            for label, hnd in _draw_run(plan, log, 2).items():
+                handles.setdefault(label, hnd)
+            plan.set_title("plan view (from above)", fontsize=10)
+    _legend(fig, handles, ncol=min(len(handles), 6))
+    return _save(fig, path)
+
+
+def plot_energy(log: RunLog, path: str | Path, title: str | None = None) -> Path:
+    """Write the battery charge over the steps, with replans and faults marked, to `path`."""
+    fig = _new_figure((8.0, 4.2))
+    ax = fig.add_subplot(1, 1, 1)
+    steps = [0] + [r.step + 1 for r in log.step_records]
+    battery = [log.battery_start_wh] + [r.battery_wh for r in log.step_records]
+    ax.plot(steps, battery, color=VEHICLE, linewidth=1.8, label="battery")
+    first = True
+    for r in log.replans:
+        if r.cause == "initial plan":
+            continue
+        ax.axvline(
+            r.step, color=REPLAN, linewidth=0.9, alpha=0.7, label="replan" if first else None
+        )
+        first = False
+    first = True
+    for e in log.events:
+        if e.kind == "perception":
+            continue
+        ax.axvline(
+            e.step,
+            color=FAULT,
+            linestyle="--",
+            linewidth=1.0,
+            label="fault / event" if first else None,
+        )
+        first = False
+    em = _emergency_step(log)
+    if em is not None:
+        ax.axvline(em, color=EMERGENCY, linewidth=1.6, label="emergency surface")
+    head, stats = run_heading(log, title)
+    ax.set_title(f"{head}: battery\n{stats}", fontsize=11)
+    ax.set_xlabel("step")
+    ax.set_ylabel("battery (Wh)")
+    ax.set_xlim(0, max(1, steps[-1]))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------- figure plumbing
+def _default_name(log: RunLog) -> str:
+    return log.scenario if log.replanner else f"{log.scenario} (no replanner)"
+
+
+def _new_figure(size: tuple[float, float]) -> Figure:
+    from matplotlib.figure import Figure
+    from mpl_toolkits import mplot3d  # noqa: F401  (registers the 3d projection)
+
+    return Figure(figsize=size, dpi=DPI)
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI, bbox_inches="tight", pad_inches=0.15)
+    return target
+
+
+def _legend(fig: Figure, handles: dict[str, Any], ncol: int) -> None:
+    if handles:
+        # under the panels, outside them: savefig's tight bounding box takes it in
+        fig.legend(
+            list(handles.values()),
+            list(handles.keys()),
+            loc="upper center",
+            ncol=ncol,
+            fontsize=9,
+            frameon=True,
+            bbox_to_anchor=(0.5, 0.0),
+        )
+        # room for the bottom panels' tick and axis labels above the legend
+        height = float(fig.get_figheight())
+        fig.subplots_adjust(left=0.02, right=0.98, top=1.0 - 0.5 / height, bottom=0.6 / height)
+
+
+def _world_size(log: RunLog) -> Cell:
+    if log.scene is not None:
+        return log.scene.size
+    pts = list(log.trajectory) or [(0, 0, 0)]
+    return (
+        max(p[0] for p in pts) + 1,
+        max(p[1] for p in pts) + 1,
+        max(p[2] for p in pts) + 1,
+    )
+
+
+def _cell_at(log: RunLog, step: int) -> Cell | None:
+    """Where the vehicle was at the start of `step`."""
+    if not log.trajectory:
+        return None
+    return log.trajectory[max(0, min(step, len(log.trajectory) - 1))]
+
+
+def _emergency_step(log: RunLog) -> int | None:
+    for r in log.step_records:
+        if r.primitive.startswith("emergencySurface"):
+            return r.step
+    return None
+
+
+# ---------------------------------------------------------------------- drawing primitives
+# Every drawer takes `dims`: 3 for the 3D view (x, y, depth), 2 for the plan view (x, y).
+def _coords(cells: Sequence[Sequence[float]], dims: int) -> Coords:
+    return tuple([float(c[i]) for c in cells] for i in range(dims))
+
+
+def _scatter(ax: Any, cells: Sequence[Sequence[float]], dims: int, **kw: Any) -> Any:
+    if dims == 3:
+        kw.setdefault("depthshade", False)
+    return ax.scatter(*_coords(cells, dims), **kw)
+
+
+def _line(ax: Any, cells: Sequence[Sequence[float]], dims: int, **kw: Any) -> Any:
+    (line,) = ax.plot(*_coords(cells, dims), **kw)
+    return line
+
+
+def _text(
+    ax: Any, cell: Sequence[float], dims: int, dxyz: Sequence[float], s: str, **kw: Any
+) -> None:
+    pos = [cell[i] + dxyz[i] for i in range(dims)]
+    ax.text(*pos, s, **kw)
+
+
+def _unique_xy(cells: Sequence[Sequence[int]]) -> list[tuple[int, int]]:
+    return sorted({(c[0], c[1]) for c in cells})
+
+
+def _draw_run(ax: Any, log: RunLog, dims: int = 3) -> dict[str, Any]:
+    """Draw one run into a 3D axes (dims 3) or a plan-view axes (dims 2); return the
+    legend handles by label."""
+    h: dict[str, Any] = {}
+    size = _world_size(log)
+    scene = log.scene
+    if dims == 3:
+        ax.computed_zorder = False  # draw in the zorder given: the vehicle's path on top
+    if scene is not None:
+        _draw_pipeline(ax, scene.pipeline, dims, h)
+        _draw_currents(ax, scene.currents, dims, h)
+        _draw_obstacles(ax, scene.obstacles, dims, size, h)
+        if scene.area is not None:
+            _draw_area(ax, scene.area[0], scene.area[1], dims, h)
+    _draw_whale(ax, log, dims, h)
+    _draw_vehicle(ax, log, dims, h)
+    _draw_replans(ax, log, dims, h)
+    _draw_faults(ax, log, dims, h)
+    em = _emergency_step(log)
+    c = _cell_at(log, em) if em is not None else None
+    if c is not None:
+        h["emergency surface"] = _scatter(
+            ax,
+            [c],
+            dims,
+            marker="^",
+            s=170,
+            color=EMERGENCY,
+            edgecolors="black",
+            linewidths=0.8,
+            zorder=9,
+        )
+    if dims == 3:
+        ax.set_xlim(0, size[0] - 1)
+        ax.set_ylim(0, size[1] - 1)
+        ax.set_zlim(0, size[2] - 1)
+        ax.invert_zaxis()
+        ax.set_zlabel("depth (cells)")
+        ax.view_init(elev=ELEV, azim=AZIM)
+        ax.set_box_aspect(None, zoom=0.95)
+    else:
+        ax.set_xlim(-0.5, size[0] - 0.5)
+        ax.set_ylim(-0.5, size[1] - 0.5)
+        ax.set_aspect("equal")
+        ax.grid(True, alpha=0.25)
+    ax.set_xlabel("x (cells)")
+    ax.set_ylabel("y (cells)")
+    ax.tick_params(labelsize=8)
+    return h
+
+
+def _draw_pipeline(ax: Any, cells: Sequence[Cell], dims: int, h: dict[str, Any]) -> None:
+    if not cells:
+        return
+    # a wide band, so that it stays visible under a vehicle path that tracks it exactly
+    h["pipeline"] = _line(
+        ax,
+        cells,
+        dims,
+        color=PIPELINE,
+        linewidth=7.0,
+        alpha=0.45,
+        solid_capstyle="round",
+        zorder=2,
+    )
+
+
+def _draw_currents(
+    ax: Any, currents: Sequence[dict[str, Any]], dims: int, h: dict[str, Any]
+) -> None:
+    for cur in currents:
+        lo, hi = cur["lo"], cur["hi"]
+        _draw_box(ax, lo, hi, dims, face=CURRENT, alpha=0.08 if dims == 3 else 0.12)
+        cells: list[Sequence[int]] = [
+            (x, y, z)
+            for x in range(lo[0], hi[0] + 1)
+            for y in range(lo[1], hi[1] + 1)
+            for z in range(lo[2], hi[2] + 1)
+        ]
+        if dims == 2:
+            cells = [(x, y, 0) for x, y in _unique_xy(cells)]
+        stride = max(1, math.ceil(len(cells) / MAX_CURRENT_MARKERS))
+        h["sea current"] = _scatter(
+            ax,
+            cells[::stride],
+            dims,
+            marker="^",
+            s=10 if dims == 3 else 22,
+            color=CURRENT,
+            alpha=0.35 if dims == 3 else 0.5,
+            zorder=1,
+        )
+        d = list(cur.get("direction") or (0, 0, 0))
+        label = f"{cur.get('name', 'current')} (strength {cur.get('strength', '?')})"
+        centre = [(lo[i] + hi[i]) / 2.0 for i in range(3)]
+        if dims == 3 and any(d):
+            extent = max(2.0, max((hi[i] - lo[i]) * abs(d[i]) for i in range(3)) + 2.0)
+            tail = [centre[i] - d[i] * extent / 2.0 for i in range(3)]
+            ax.quiver(
+                tail[0],
+                tail[1],
+                tail[2],
+                d[0],
+                d[1],
+                d[2],
+                length=extent,
+                color="darkgreen",
+                linewidth=2.5,
+                arrow_length_ratio=0.35,
+                zorder=8,
+            )
+            ax.text(centre[0], centre[1], lo[2] - 1.5, label, color="darkgreen", fontsize=8)
+        elif dims == 2:
+            if d[0] or d[1]:
+                extent = max(2.0, max((hi[i] - lo[i]) * abs(d[i]) for i in range(2)) + 1.0)
+                tail = [centre[i] - d[i] * extent / 2.0 for i in range(2)]
+                head = [centre[i] + d[i] * extent / 2.0 for i in range(2)]
+                ax.annotate(
+                    "",
+                    xy=(head[0], head[1]),
+                    xytext=(tail[0], tail[1]),
+                    zorder=8,
+                    arrowprops={"arrowstyle": "-|>", "color": "darkgreen", "lw": 2.2},
+                )
+            else:
+                label += ", " + ("down" if d[2] > 0 else "up")
+            ax.text(
+                lo[0] - 0.3,
+                hi[1] + 0.2,
+                label,
+                color="darkgreen",
+                fontsize=8,
+                va="top",
+                zorder=12,
+                bbox={"facecolor": "white", "alpha": 0.7, "edgecolor": "none", "pad": 1.0},
+            )
+
+
+def _draw_obstacles(
+    ax: Any, cells: Sequence[Cell], dims: int, size: Cell, h: dict[str, Any]
+) -> None:
+    if not cells:
+        return
+    pts: Sequence[Sequence[int]] = cells if dims == 3 else _unique_xy(cells)
+    h["obstacle"] = _scatter(
+        ax,
+        pts,
+        dims,
+        marker="s",
+        s=60 if dims == 3 else 40,
+        color=OBSTACLE,
+        edgecolors="black",
+        linewidths=0.6,
+        alpha=0.85,
+        zorder=3,
+    )
+    if dims == 2:  # the plan view hides depth: say at which depths the obstacles are
+        z = [c[2] for c in cells]
+        where = f"depth {min(z)}" if min(z) == max(z) else f"depth {min(z)}-{max(z)}"
+        x_hi, x_lo = max(c[0] for c in cells), min(c[0] for c in cells)
+        y_hi = max(c[1] for c in cells)
+        right = x_hi < 0.6 * size[0]  # the label on the side with more room
+        ax.text(
+            x_hi + 0.8 if right else x_lo - 0.8,
+            y_hi + 0.3,
+            f"obstacles, {where}",
+            color=OBSTACLE,
+            fontsize=8,
+            ha="left" if right else "right",
+            zorder=12,
+        )
+
+
+def _draw_whale(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
+    path: list[Sequence[int]] = []
+    if log.whale is not None and log.whale.get("whale_path"):
+        path = [c for c in log.whale["whale_path"] if c is not None and len(c) == 3]
+    if not path:
+        path = [r.whale_cell for r in log.step_records if r.whale_cell is not None]
+    if not path:
+        return
+    cells: list[Sequence[int]] = []
+    for c in path:  # a slow whale stays in a cell for several steps: one circle per visit
+        if not cells or tuple(cells[-1]) != tuple(c):
+            cells.append(c)
+    _line(ax, cells, dims, color=WHALE, linewidth=0.8, alpha=0.5, zorder=2)
+    h["whale"] = _scatter(
+        ax,
+        cells,
+        dims,
+        marker="o",
+        s=28,
+        facecolors="none",
+        edgecolors=WHALE,
+        linewidths=1.1,
+        zorder=4,
+    )
+    seen = sorted(
+        {r.whale_cell for r in log.step_records if r.whale_perceived and r.whale_cell is not None}
+    )
+    if seen:
+        h["whale perceived"] = _scatter(
+            ax,
+            seen,
+            dims,
+            marker="o",
+            s=28,
+            color=WHALE,
+            edgecolors="darkgreen",
+            zorder=5,
+        )
+
+
+def _draw_vehicle(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
+    traj = list(log.trajectory)
+    if not traj:
+        return
+    h["vehicle path"] = _line(
+        ax,
+        traj,
+        dims,
+        color=VEHICLE,
+        linewidth=1.4,
+        marker="*",
+        markersize=5.5,
+        markerfacecolor=VEHICLE,
+        markeredgecolor=VEHICLE,
+        zorder=6,
+    )
+    h["start"] = _scatter(
+        ax,
+        [traj[0]],
+        dims,
+        marker="o",
+        s=120,
+        color="gold",
+        edgecolors="black",
+        linewidths=1.0,
+        zorder=10,
+    )
+    h["end"] = _scatter(
+        ax,
+        [traj[-1]],
+        dims,
+        marker="D",
+        s=90,
+        color="darkred",
+        edgecolors="black",
+        linewidths=1.0,
+        zorder=10,
+    )
+
+
+def _draw_replans(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
+    replans = [r for r in log.replans if r.cause != "initial plan"]
+    cells = [_cell_at(log, r.step) for r in replans]
+    pts = [c for c in cells if c is not None]
+    if not pts:
+        return
+    h["replan"] = _scatter(
+        ax,
+        pts,
+        dims,
+        marker="o",
+        s=55,
+        color=REPLAN,
+        edgecolors="black",
+        linewidths=0.6,
+        zorder=8,
+    )
+    # number them; when there are many, label only some, and one label per place
+    every = max(1, math.ceil(len(replans) / MAX_REPLAN_LABELS))
+    labelled: dict[tuple[int, ...], list[str]] = {}
+    for i, c in enumerate(cells, start=1):
+        if c is None:
+            continue
+        if (i - 1) % every == 0 or i == len(replans):
+            labelled.setdefault(tuple(c[:dims]), []).append(str(i))
+    for place, nums in labelled.items():
+        _text(
+            ax,
+            place,
+            dims,
+            (0.4, 0.4, -0.8),
+            ",".join(nums),
+            color=REPLAN,
+            fontsize=8,
+            fontweight="bold",
+            zorder=11,
+        )
+
+
+def _draw_faults(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
+    pts: list[Cell] = []
+    for e in log.events:
+        if e.kind == "perception":
+            continue
+        c = _cell_at(log, e.step)
+        if c is None or c in pts:
+            continue
+        pts.append(c)
+        _text(
+            ax,
+            c,
+            dims,
+            (0.6, -0.9, 1.6),
+            e.kind.replace("_", " "),
+            color=FAULT,
+            fontsize=8,
+            zorder=11,
+        )
+    if pts:
+        h["fault / event"] = _scatter(
+            ax,
+            pts,
+            dims,
+            marker="X",
+            s=110,
+            color="white",
+            edgecolors=FAULT,
+            linewidths=1.2,
+            zorder=9,
+        )
+
+
+def _box_corners(lo: Sequence[int], hi: Sequence[int]) -> list[tuple[float, float, float]]:
+    # the outer faces of the cells: half a cell beyond the cell centres
+    a = [lo[i] - 0.5 for i in range(3)]
+    b = [hi[i] + 0.5 for i in range(3)]
+    return [(x, y, z) for x in (a[0], b[0]) for y in (a[1], b[1]) for z in (a[2], b[2])]
+
+
+_EDGES = [
+    (0, 1),
+    (0, 2),
+    (0, 4),
+    (1, 3),
+    (1, 5),
+    (2, 3),
+    (2, 6),
+    (3, 7),
+    (4, 5),
+    (4, 6),
+    (5, 7),
+    (6, 7),
+]
+_FACES = [(0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5)]
+
+
+def _draw_area(ax: Any, lo: Sequence[int], hi: Sequence[int], dims: int, h: dict[str, Any]) -> None:
+    style = {"color": "black", "linestyle": "--", "linewidth": 0.9, "alpha": 0.6, "zorder": 1}
+    if dims == 2:
+        x0, y0, x1, y1 = lo[0] - 0.5, lo[1] - 0.5, hi[0] + 0.5, hi[1] + 0.5
+        h["mission area"] = _line(
+            ax, [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], 2, **style
+        )
+        return
+    corners = _box_corners(lo, hi)
+    line = None
+    for i, j in _EDGES:
+        line = _line(ax, [corners[i], corners[j]], 3, **style)
+    h["mission area"] = line
+
+
+def _draw_box(
+    ax: Any, lo: Sequence[int], hi: Sequence[int], dims: int, face: str, alpha: float
+) -> None:
+    if dims == 2:
+        from matplotlib.patches import Rectangle
+
+        ax.add_patch(
+            Rectangle(
+                (lo[0] - 0.5, lo[1] - 0.5),
+                hi[0] - lo[0] + 1,
+                hi[1] - lo[1] + 1,
+                facecolor=face,
+                edgecolor=face,
+                alpha=alpha,
+                linewidth=0.8,
+                zorder=0,
+            )
+        )
+        return
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    corners = _box_corners(lo, hi)
+    faces = [[corners[k] for k in f] for f in _FACES]
+    ax.add_collection3d(
+        Poly3DCollection(faces, facecolors=face, edgecolors=face, linewidths=0.6, alpha=alpha)
+    )

@@ -1,0 +1,330 @@
+"""Figures and summaries read only the RunLog: they draw something, and tables are right."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from auvplan import demo as demo_mod
+from auvplan.mission.mission import Mission
+from auvplan.mission.schema import parse_mission
+from auvplan.report import atomic_path, atomic_write_text
+from auvplan.report.figures import count_replans, plot_energy, plot_run, plot_side_by_side
+from auvplan.report.summary import (
+    ScenarioResult,
+    matches,
+    summary_table,
+    whale_statistics,
+    write_summary_json,
+    write_summary_md,
+)
+from auvplan.sim.log import EventRecord, ReplanRecord, RunLog, SceneInfo, StepRecord
+from auvplan.sim.runner import run_mission
+
+TINY_PIPELINE: dict[str, Any] = {
+    "name": "tiny-pipeline",
+    "seed": 3,
+    "max_steps": 200,
+    "world": {"size": [10, 10, 10], "start": [1, 1, 0]},
+    "mission": {"type": "pipeline_tracking", "pipeline": [[2, 2, 8], [7, 2, 8], [7, 7, 8]]},
+    "currents": [{"lo": [4, 1, 7], "hi": [5, 3, 9], "direction": "-x", "strength": 0.5}],
+}
+
+TINY_WHALE: dict[str, Any] = {
+    "name": "tiny-whale",
+    "seed": 1,
+    "max_steps": 60,
+    "world": {"size": [10, 10, 10], "start": [5, 2, 5], "start_heading": "N"},
+    "mission": {
+        "type": "whale_tracking",
+        "whale": {"path": [[1, 5, 5], [8, 5, 5]], "speed": 0.5},
+        "area": {"lo": [0, 0, 2], "hi": [9, 9, 8]},
+        "min_tracking_steps": 5,
+        "wait_timeout": 30,
+    },
+}
+
+
+def tiny_run(data: dict[str, Any], seed: int | None = None) -> RunLog:
+    return run_mission(Mission(parse_mission(data, "test"), "test"), seed=seed)
+
+
+@pytest.fixture(scope="module")
+def pipeline_log() -> RunLog:
+    return tiny_run(TINY_PIPELINE)
+
+
+@pytest.fixture(scope="module")
+def whale_log() -> RunLog:
+    return tiny_run(TINY_WHALE)
+
+
+def synthetic_log() -> RunLog:
+    """A hand-made log with every kind of thing a figure draws."""
+    traj = [(1, 1, 0), (1, 1, 1), (1, 1, 2), (2, 1, 2), (3, 1, 2), (3, 2, 2), (3, 2, 1), (3, 2, 0)]
+    prims = ["depth", "depth", "goto", "goto", "goto", "emergencySurface()", "emergencySurface()"]
+    records = [
+        StepRecord(
+            i,
+            prims[i],
+            "forward",
+            traj[i + 1],
+            "E",
+            100.0 - 3 * i,
+            3.0,
+            whale_cell=(5, 5, 3),
+            whale_perceived=i % 2 == 0,
+        )
+        for i in range(len(traj) - 1)
+    ]
+    return RunLog(
+        scenario="synthetic",
+        mission_type="pipeline_tracking",
+        seed=0,
+        replanner=True,
+        outcome="aborted",
+        reason="emergency surface: test",
+        steps=len(records),
+        energy_used_wh=21.0,
+        battery_start_wh=100.0,
+        trajectory=traj,
+        step_records=records,
+        replans=[
+            ReplanRecord("initial plan", 0, 0.01, 10, "value_iteration", 3, True),
+            ReplanRecord("deviation", 3, 0.02, 10, "value_iteration", 3, True),
+            ReplanRecord("camera failed", 5, 0.0, 0, "value_iteration", 0, False),
+        ],
+        events=[EventRecord(4, "camera_fails", "camera failed")],
+        plan=["goto(x=3, y=2)"],
+        scene=SceneInfo(
+            size=(10, 10, 10),
+            start=(1, 1, 0),
+            pipeline=[(2, 2, 8), (3, 2, 8), (4, 2, 8)],
+            currents=[
+                {
+                    "lo": [4, 4, 4],
+                    "hi": [6, 6, 6],
+                    "direction": [-1, 0, 0],
+                    "strength": 1.0,
+                    "name": "flow",
+                }
+            ],
+            obstacles=[(7, 7, 7), (7, 8, 7)],
+            area=((0, 0, 1), (9, 9, 9)),
+        ),
+        whale={"whale_path": [[5, 5, 3], [6, 5, 3], [], [7, 5, 3]], "tracking_steps": 2},
+    )
+
+
+# ---------------------------------------------------------------------- image checks
+def load_png(path: Path) -> np.ndarray:
+    import matplotlib.image as mpimg
+
+    assert path.is_file()
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    img = mpimg.imread(str(path))
+    return np.asarray(img)[..., :3]
+
+
+def assert_not_blank(img: np.ndarray, min_w: int = 400, min_h: int = 300) -> None:
+    h, w, _ = img.shape
+    assert w >= min_w and h >= min_h, img.shape
+    assert float(img.std()) > 0.05
+    q = np.round(img.reshape(-1, 3) * 31).astype(int)
+    assert len({tuple(c) for c in q[:: max(1, len(q) // 50_000)]}) > 30  # many colours
+
+
+def red_pixels(img: np.ndarray) -> int:
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return int(np.count_nonzero((r > 0.8) & (g < 0.25) & (b < 0.25)))
+
+
+def green_pixels(img: np.ndarray) -> int:
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return int(np.count_nonzero((g > 0.35) & (r < 0.25) & (b < 0.25)))
+
+
+# ---------------------------------------------------------------------- figures
+def test_plot_run_real_pipeline(tmp_path: Path, pipeline_log: RunLog) -> None:
+    path = plot_run(pipeline_log, tmp_path / "run.png")
+    img = load_png(path)
+    assert_not_blank(img)
+    assert red_pixels(img) > 200  # the vehicle's path
+    assert [p.name for p in tmp_path.iterdir()] == ["run.png"]  # no temp file left
+
+
+def test_plot_run_synthetic_draws_everything(tmp_path: Path) -> None:
+    img = load_png(plot_run(synthetic_log(), tmp_path / "s.png", title="custom title"))
+    assert_not_blank(img)
+    assert red_pixels(img) > 50
+    assert green_pixels(img) > 50  # the current and the whale
+
+
+def test_plot_run_without_scene(tmp_path: Path) -> None:
+    log = synthetic_log()
+    log.scene = None
+    log.whale = None
+    assert_not_blank(load_png(plot_run(log, tmp_path / "n.png")))
+
+
+def test_plot_side_by_side(tmp_path: Path, whale_log: RunLog) -> None:
+    other = tiny_run(TINY_WHALE, seed=2)
+    path = plot_side_by_side([whale_log, other], tmp_path / "two.png", ["seed 1", "seed 2"])
+    img = load_png(path)
+    single = load_png(plot_run(whale_log, tmp_path / "one.png"))
+    assert_not_blank(img)
+    assert img.shape[1] > 1.5 * single.shape[1]  # two panels side by side
+    assert red_pixels(img) > 200
+    assert green_pixels(img) > 50  # the whale's circles
+
+
+def test_plot_side_by_side_rejects_mismatched_titles(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="titles"):
+        plot_side_by_side([synthetic_log()], tmp_path / "x.png", ["a", "b"])
+    with pytest.raises(ValueError):
+        plot_side_by_side([], tmp_path / "x.png", [])
+
+
+def test_plot_energy(tmp_path: Path, pipeline_log: RunLog) -> None:
+    img = load_png(plot_energy(pipeline_log, tmp_path / "e.png"))
+    assert_not_blank(img, min_w=300, min_h=200)
+    assert red_pixels(img) > 100
+    assert_not_blank(load_png(plot_energy(synthetic_log(), tmp_path / "e2.png")), 300, 200)
+
+
+def test_count_replans_skips_initial_plan() -> None:
+    assert count_replans(synthetic_log()) == 2
+
+
+def test_atomic_write_leaves_old_file_on_error(tmp_path: Path) -> None:
+    target = tmp_path / "f.txt"
+    atomic_write_text(target, "old")
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("interrupted")
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.txt"]
+
+
+# ---------------------------------------------------------------------- summaries
+def results_for(pipeline_log: RunLog, whale_log: RunLog) -> list[ScenarioResult]:
+    return [
+        ScenarioResult(
+            "tiny-pipeline",
+            pipeline_log,
+            {"outcome": pipeline_log.outcome},
+            "as it came",
+            "run.png",
+        ),
+        ScenarioResult("tiny-pipeline --no-replan", pipeline_log, {"outcome": "no such"}, "never"),
+        ScenarioResult("tiny-whale", whale_log),
+        ScenarioResult("synthetic", synthetic_log(), {"outcome": "aborted"}, "aborted"),
+    ]
+
+
+def test_summary_table_rows(pipeline_log: RunLog, whale_log: RunLog) -> None:
+    rows = summary_table(results_for(pipeline_log, whale_log))
+    assert [r["scenario"] for r in rows] == [
+        "tiny-pipeline",
+        "tiny-pipeline --no-replan",
+        "tiny-whale",
+        "synthetic",
+    ]
+    assert [r["matched"] for r in rows] == [True, False, None, True]
+    syn = rows[3]
+    assert syn["replans"] == 2 and syn["adapter_calls"] == 3
+    assert syn["planning_ms_total"] == pytest.approx(30.0)
+    assert syn["planning_ms_max"] == pytest.approx(20.0)
+    assert syn["energy_used_wh"] == 21.0
+    w = rows[2]
+    assert w["mission_type"] == "whale_tracking"
+    assert w["tracking_steps"] == whale_log.whale["tracking_steps"]  # type: ignore[index]
+    assert "returned_to_start" in w and "first_perceived_step" in w
+    assert rows[0]["first_perceived_step"] is None
+
+
+def test_write_summary_json_and_md(tmp_path: Path, pipeline_log: RunLog, whale_log: RunLog) -> None:
+    results = results_for(pipeline_log, whale_log)
+    stats = [whale_statistics("tiny-whale", [whale_log, tiny_run(TINY_WHALE, seed=5)])]
+    js = write_summary_json(results, tmp_path / "summary.json", stats)
+    md = write_summary_md(results, tmp_path / "summary.md", stats)
+    doc = json.loads(js.read_text())
+    assert len(doc["scenarios"]) == len(results)
+    assert doc["all_matched"] is False and doc["checked"] == 3 and doc["matched"] == 2
+    assert doc["whale_statistics"][0]["runs"] == 2
+    text = md.read_text()
+    table = [ln for ln in text.splitlines() if ln.startswith("| ")]
+    # the scenario table: header + one row per result; then the statistics: header + 1 row
+    assert len(table) == 1 + len(results) + 1 + 1
+    assert all(ln.count(" | ") == table[0].count(" | ") for ln in table[: 1 + len(results)])
+    for r in results:
+        assert any(ln.startswith(f"| {r.key} |") for ln in table), r.key
+
+
+def test_whale_statistics(whale_log: RunLog) -> None:
+    logs = [whale_log, tiny_run(TINY_WHALE, seed=4)]
+    s = whale_statistics("tiny-whale", logs)
+    assert s["runs"] == 2 and s["seeds"] == sorted(log.seed for log in logs)
+    for k in ("returned_to_start_rate", "completed_rate", "perceived_rate"):
+        assert 0.0 <= s[k] <= 1.0
+    tracking = [log.whale["tracking_steps"] for log in logs]  # type: ignore[index]
+    assert s["mean_tracking_steps"] == pytest.approx(sum(tracking) / 2, abs=1e-3)
+    empty = whale_statistics("none", [])
+    assert empty["runs"] == 0 and empty["mean_tracking_steps"] is None
+
+
+def test_matches() -> None:
+    log = synthetic_log()
+    assert matches(log, {"outcome": "aborted", "steps": 7})
+    assert not matches(log, {"outcome": "completed"})
+    assert not matches(log, {"no_such_key": 1})
+
+
+# ---------------------------------------------------------------------- the demo, on tiny runs
+def test_expectations_cover_every_experiment() -> None:
+    keys = [e.key for e in demo_mod.EXPERIMENTS]
+    assert set(keys) == set(demo_mod.EXPECTED)
+    for _, fig_keys, titles in demo_mod.FIGURES:
+        assert set(fig_keys) <= set(keys) and len(fig_keys) == len(titles)
+
+
+def test_demo_writes_every_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, pipeline_log: RunLog, whale_log: RunLog
+) -> None:
+    """run_demo with each mission run replaced by a tiny one: files, summary, exit code."""
+
+    def fake_run(scenario: str, replan: bool | None, seed: int | None) -> RunLog:
+        log = copy.deepcopy(whale_log if scenario.startswith("whale") else pipeline_log)
+        log.scenario = scenario
+        log.replanner = replan is not False
+        log.seed = 0 if seed is None else seed
+        return log
+
+    monkeypatch.setattr(demo_mod, "_run_one", fake_run)
+    monkeypatch.setattr(demo_mod, "_scenario_seed", lambda name: 10)
+    from auvplan.cli import app
+
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(app, ["demo", "--out", str(out), "--seeds", "3", "--quiet"])
+    # the tiny runs do not all match the thesis: exit 1, and the summary says which
+    assert result.exit_code == 1, result.output
+    assert result.stdout.strip() == str(out / "summary.md")
+    names = {p.name for p in out.iterdir()}
+    expected = {name for name, _, _ in demo_mod.FIGURES} | {"summary.json", "summary.md"}
+    expected |= {name for name, _ in demo_mod.ENERGY_FIGURES}
+    assert expected <= names
+    assert not [n for n in names if n.startswith(".")]
+    doc = json.loads((out / "summary.json").read_text())
+    assert [r["scenario"] for r in doc["scenarios"]] == [e.key for e in demo_mod.EXPERIMENTS]
+    assert [s["scenario"] for s in doc["whale_statistics"]] == list(demo_mod.WHALE_SCENARIOS)
+    assert all(s["runs"] == 3 for s in doc["whale_statistics"])
+    assert all(
+        s["seeds"] == [10, 11, 12] or s["seeds"] == [0, 11, 12] for s in doc["whale_statistics"]
+    )
+    assert_not_blank(load_png(out / "fig5_4_whale_p100_p75.png"))
