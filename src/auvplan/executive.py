@@ -118,6 +118,7 @@ class Executive:
         self._deviated = False
         self._recovering = 0
         self._taken = 0
+        self._limit = 0
         self.whale = WhaleFollower(mission, adapter, self.replans.append)
 
     # ------------------------------------------------------------------ plans
@@ -154,7 +155,7 @@ class Executive:
                 Primitive("initializeVehicle"),
                 Primitive("waitForTarget", {"steps": wait}),
                 Primitive("followTarget"),
-                Primitive("goto", {"to": start}),
+                Primitive("goto", {"to": start}, closed_loop=True),
                 Primitive("surface"),
             ],
             source="adapter",
@@ -223,7 +224,7 @@ class Executive:
         self._cursor = 0
         if prim.steps is not None:
             self._steps = list(prim.steps)
-        elif prim.name in ("waitForTarget", "followTarget", "hover"):
+        elif prim.closed_loop or prim.name in ("waitForTarget", "followTarget", "hover"):
             self._steps = []
         else:
             self._steps = expand(prim, vehicle.cell, vehicle.heading, self.mission)
@@ -249,6 +250,8 @@ class Executive:
     ) -> Decision | None:
         if prim.name in ("waitForTarget", "followTarget"):
             return self.whale.step(prim, vehicle, model, step, self._taken_inc())
+        if prim.closed_loop:
+            return self._closed_loop(prim, vehicle, model, step)
         if prim.name == "hover":
             if self._taken >= int(prim.params.get("steps") or 1):  # type: ignore[call-overload]
                 return None
@@ -262,6 +265,26 @@ class Executive:
         self._cursor += 1
         self._taken += 1
         return Decision(planned.action, prim.describe(), planned)
+
+    def _closed_loop(
+        self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int
+    ) -> Decision | None:
+        """Steer to the primitive's target each step, evading the whale when its predicted
+        cell is near; fail after 4 times the straight-line number of steps."""
+        target = prim.target
+        assert target is not None
+        a = steer(vehicle.cell, vehicle.heading, target)
+        if a is None:
+            return None
+        self._taken += 1
+        if self._taken == 1:
+            self._limit = 4 * (chebyshev(vehicle.cell, target) + 4)
+        if self._taken > self._limit:
+            self.pending = f"{prim.describe()} did not reach {list(target)} in {self._limit} steps"
+            return Decision(None, prim.describe())
+        if model.whale is not None:
+            a = evade(vehicle, model.whale.predict(step), a, self.mission.grid.contains)
+        return Decision(a, prim.describe(), None)
 
     def _taken_inc(self) -> int:
         self._taken += 1
@@ -380,11 +403,7 @@ class Executive:
             return
         exp = decision.expected
         if exp is not None and (exp.cell != vehicle.cell or exp.heading != vehicle.heading):
-            drift = f", drift {list(pushed)} felt" if pushed else ""
-            cause = (
-                f"deviation: expected {list(exp.cell)} {HEADING_NAMES[exp.heading]}, reached "
-                f"{list(vehicle.cell)} {vehicle.heading_name}{drift}"
-            )
+            cause = self._deviation_cause(exp, decision, origin, vehicle, pushed)
             if self.replan_enabled:
                 self.pending = cause
             else:
@@ -396,6 +415,28 @@ class Executive:
                 self.pending = (
                     f"capability check failed for {prim.describe()}: {', '.join(missing)} failed"
                 )
+
+    @staticmethod
+    def _deviation_cause(
+        exp: PlannedStep,
+        decision: Decision,
+        origin: Cell,
+        vehicle: VehicleState,
+        pushed: Cell | None,
+    ) -> str:
+        where = f"expected {list(exp.cell)} {HEADING_NAMES[exp.heading]}, reached"
+        where += f" {list(vehicle.cell)} {vehicle.heading_name}"
+        if pushed is not None:
+            return f"deviation: {where}, drift {list(pushed)} felt"
+        assert decision.action is not None
+        delta, _ = action_effect(decision.action, vehicle.heading)
+        nominal = tuple(origin[i] + int(delta[i]) for i in range(3))
+        if nominal == vehicle.cell:
+            return (
+                f"world model corrected: no drift at {list(origin)}, where a current was "
+                f"believed ({where})"
+            )
+        return f"deviation: {where}"
 
     @property
     def pipeline_done(self) -> bool:
@@ -435,11 +476,27 @@ class Executive:
         self._started = False
 
 
+def evade(vehicle: VehicleState, whale: Cell, preferred: int, inside: object) -> int:
+    """`preferred` unless it ends within SAFETY_RADIUS + 1 of the whale; then the move that
+    gets farthest from it (the preferred one first among equals)."""
+
+    def after(a: int) -> Cell:
+        delta, _ = action_effect(a, vehicle.heading)
+        c = vehicle.cell
+        nxt = (c[0] + int(delta[0]), c[1] + int(delta[1]), c[2] + int(delta[2]))
+        return nxt if inside(nxt) else c  # type: ignore[operator]
+
+    if chebyshev(after(preferred), whale) > SAFETY_RADIUS + 1:
+        return preferred
+    order = [preferred] + [int(a) for a in SimpleAction if a != preferred]
+    return max(order, key=lambda a: chebyshev(after(a), whale))
+
+
 class WhaleFollower:
     """The whale primitives: waitForTarget holds station until the camera perceives the
     whale; followTarget follows it with the adapter's relative policy, inside the mission
-    area and never into the whale's predicted cell, until the track is lost (no sighting for
-    `track_timeout` steps)."""
+    area and never next to the whale's predicted cell, until the track is lost (no sighting
+    for `track_timeout` steps) or the whale has been followed for `follow_steps` steps."""
 
     def __init__(self, mission: Mission, adapter: MissionAdapter, record: object) -> None:
         self.mission = mission
@@ -469,6 +526,8 @@ class WhaleFollower:
         if track is None or step - track.step > timeout:
             self.lost_step = step
             model.lose_whale()
+            return None
+        if self.tracking_steps >= int(getattr(m, "follow_steps", 10**9)):
             return None
         self._ensure_policy(track.velocity, step)
         return Decision(self._follow_action(vehicle, track.predict(step)), prim.describe())

@@ -60,6 +60,7 @@ class Primitive:
     params: dict[str, object] = field(default_factory=dict)
     steps: list[PlannedStep] | None = None
     sensor: str | None = None
+    closed_loop: bool = False  # steer to `to` step by step (no expansion to compare against)
 
     @property
     def needs(self) -> tuple[str, ...]:

@@ -133,6 +133,7 @@ class WhaleMission(_Strict):
     track_timeout: Annotated[int, Field(ge=1)] = 8
     wait_timeout: Annotated[int, Field(ge=1)] = 80
     min_tracking_steps: Annotated[int, Field(ge=1)] = 30
+    follow_steps: Annotated[int, Field(ge=1)] = 120
     window: Annotated[int, Field(ge=3, le=12)] = 6
     rewards: WhaleRewards = Field(default_factory=WhaleRewards)
 

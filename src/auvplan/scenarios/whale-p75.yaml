@@ -26,6 +26,7 @@ mission:
   track_timeout: 10
   wait_timeout: 120
   min_tracking_steps: 60
+  follow_steps: 120
 plan: auto
 adapter:
   algorithm: value_iteration
