@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter, ReplanResult
+from auvplan.adapter.record import ReplanRecord
 from auvplan.adapter.pipeline import advance_phase
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive, steer, steer_heading
-from auvplan.sim.log import ReplanRecord
 from auvplan.vehicle import Mode, VehicleState
 from auvplan.world.grid import (
     HEADING_NAMES,
@@ -52,7 +52,7 @@ class Decision:
 class MissionStatus:
     outcome: str | None = None
     reason: str = ""
-    notes: list[str] = field(default_factory=list)
+    notes: list[tuple[int, str]] = field(default_factory=list)
 
 
 def expand(prim: Primitive, cell: Cell, heading: int, mission: Mission) -> list[PlannedStep]:
@@ -239,7 +239,7 @@ class Executive:
         elif prim.name == "alarm":
             failed = vehicle.failed_capabilities()
             self.status.notes.append(
-                f"step {step}: alarm: " + (", ".join(failed) + " failed" if failed else "all ok")
+                (step, "alarm: " + (", ".join(failed) + " failed" if failed else "all ok"))
             )
         elif prim.name == "stopVehicle":
             vehicle.mode = Mode.STOPPED
@@ -517,7 +517,8 @@ class WhaleFollower:
         if prim.name == "waitForTarget":
             if model.whale is not None:
                 return None
-            if taken > int(prim.params.get("steps") or 1):  # type: ignore[call-overload]
+            limit = prim.params.get("steps") or getattr(m, "wait_timeout", 80)
+            if taken > int(limit):  # type: ignore[call-overload]
                 self.failure = f"the whale did not come into the camera's view in {taken - 1} steps"
                 return Decision(None, prim.describe())
             return Decision(int(SimpleAction.HOVER), prim.describe())

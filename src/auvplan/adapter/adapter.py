@@ -26,7 +26,7 @@ from auvplan.mdp.learners import dyna_q, q_learning
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive
 from auvplan.mission.schema import PipelineMission, WhaleMission
-from auvplan.sim.log import ReplanRecord
+from auvplan.adapter.record import ReplanRecord
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import SimpleAction
 from auvplan.world.model import WorldModel
@@ -84,6 +84,18 @@ def solve(mdp: TabularMDP, spec: Any, start: int, seed: int, V0: Any = None) -> 
     return Solution(lr.policy, lr.V, lr.steps)
 
 
+def warm_up(spec: Any) -> None:
+    """Load (or compile) the solver's kernels on a two-state model before the mission, so
+    just-in-time compilation never counts in a replan's latency."""
+    for k in (1, 2):
+        ns = np.zeros((2, 2, k), dtype=np.int32)
+        ns[0, :, 0] = 1
+        ns[1, :, :] = 1
+        pr = np.full((2, 2, k), 1.0 / k)
+        mdp = TabularMDP(ns, pr, np.array([[0.0, 1.0], [0.0, 0.0]]), 0.9, np.array([False, True]))
+        solve(mdp, spec.model_copy(update={"learning_steps": 10}), 0, 0)
+
+
 class MissionAdapter:
     """Replans a mission from the world model with the algorithm of the mission file."""
 
@@ -93,6 +105,7 @@ class MissionAdapter:
         self.seed = seed
         self._warm: NDArray[np.float64] | None = None
         self._calls = 0
+        warm_up(self.spec)
 
     # ------------------------------------------------------------------ pipeline
     def sensor_levels(self, vehicle: VehicleState) -> SensorLevels | None:

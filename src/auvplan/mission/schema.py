@@ -12,11 +12,21 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from auvplan.errors import AuvplanError
 
-Point = tuple[int, int, int]
+Coordinate = Annotated[int, Strict()]  # no booleans, no strings
+Point = tuple[Coordinate, Coordinate, Coordinate]
 Heading = Literal["N", "E", "S", "W"]
 Direction = Literal["+x", "-x", "+y", "-y", "up", "down"]
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
@@ -129,28 +139,25 @@ class WhaleMission(_Strict):
     type: Literal["whale_tracking"]
     whale: WhaleSpec
     area: Box
+    window: Annotated[int, Field(ge=3, le=12)] = 6
     standoff: tuple[int, int] = (2, 3)
     track_timeout: Annotated[int, Field(ge=1)] = 8
     wait_timeout: Annotated[int, Field(ge=1)] = 80
     min_tracking_steps: Annotated[int, Field(ge=1)] = 30
     follow_steps: Annotated[int, Field(ge=1)] = 120
-    window: Annotated[int, Field(ge=3, le=12)] = 6
     rewards: WhaleRewards = Field(default_factory=WhaleRewards)
 
-    @model_validator(mode="after")
-    def _standoff(self) -> WhaleMission:
-        lo, hi = self.standoff
-        if not 1 <= lo <= hi < self.window:
-            raise ValueError(
-                f"standoff {list(self.standoff)} must satisfy 1 <= min <= max < window "
-                f"({self.window})"
-            )
-        return self
+    @field_validator("standoff")
+    @classmethod
+    def _standoff(cls, band: tuple[int, int], info: ValidationInfo) -> tuple[int, int]:
+        window = info.data.get("window", 6)
+        lo, hi = band
+        if not 1 <= lo <= hi < window:
+            raise ValueError(f"the band must satisfy 1 <= min <= max < window ({window})")
+        return band
 
 
-class CurrentSpec(_Strict):
-    lo: Point
-    hi: Point
+class CurrentSpec(Box):
     direction: Direction
     strength: Probability
     name: str = "current"
@@ -245,7 +252,7 @@ class AdapterSpec(_Strict):
 class MissionFile(_Strict):
     name: str
     description: str = ""
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0)] = 0
     max_steps: Annotated[int, Field(ge=1)] = 600
     world: World = Field(default_factory=World)
     vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
@@ -269,13 +276,44 @@ def _path(loc: tuple[Any, ...]) -> str:
 
 def _format_validation(err: ValidationError, source: str) -> str:
     lines = []
-    for e in err.errors():
-        loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and p in _UNION_TAGS))
+    for e in _relevant(err.errors()):
+        loc = e["loc"]
+        last_is_key = e.get("type") == "extra_forbidden"  # an unknown key named like a tag
+        loc = tuple(
+            p
+            for i, p in enumerate(loc)
+            if not (p in _UNION_TAGS and not (last_is_key and i == len(loc) - 1))
+        )
         value = e.get("input")
         shown = "" if isinstance(value, dict) else f" (got {value!r})"
         msg = e["msg"].removeprefix("Value error, ")
         lines.append(f"{source}: {_path(loc)}: {msg}{shown}")
     return "\n".join(lines)
+
+
+def _relevant(errors: list[Any]) -> list[Any]:
+    """Drop the errors of the branch of `plan` (a list or 'auto') the input did not take."""
+    other = {
+        True: "literal['auto']",  # the input is a list: the 'auto' branch is irrelevant
+        False: "list[PrimitiveSpec]",
+    }
+    out = []
+    for e in errors:
+        loc = e["loc"]
+        if loc == ("plan", "list[PrimitiveSpec]") and not isinstance(e.get("input"), list):
+            msg = "must be 'auto' or a list of primitives"
+            out.append({"loc": ("plan",), "msg": msg, "input": e.get("input")})
+            continue
+        if loc == ("plan", "literal['auto']") and not isinstance(e.get("input"), list):
+            continue
+        if len(loc) > 1 and loc[0] == "plan":
+            is_list = loc[1] == "list[PrimitiveSpec]" or (
+                loc[1] == "literal['auto']" and isinstance(e.get("input"), list)
+            )
+            if loc[1] == other[is_list]:
+                continue
+        out.append(e)
+    return out
 
 
 _UNION_TAGS = {
@@ -295,14 +333,32 @@ _UNION_TAGS = {
 
 def parse_mission(data: Any, source: str = "mission") -> MissionFile:
     """Validate a mission given as plain data (a dict from YAML)."""
+    if data is None:
+        raise MissionError(f"{source}: the mission file is empty")
     if not isinstance(data, dict):
-        raise MissionError(f"{source}: a mission file must be a mapping, got {type(data).__name__}")
+        kind = "a list" if isinstance(data, list) else f"a single value ({data!r})"
+        raise MissionError(f"{source}: a mission file must be a mapping of fields, got {kind}")
     try:
         mission = MissionFile.model_validate(data)
     except ValidationError as err:
         raise MissionError(_format_validation(err, source)) from None
     _check_geometry(mission, source)
     return mission
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a key given twice in one mapping."""
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} is given twice", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 def load_mission_file(path: str | Path) -> MissionFile:
@@ -313,7 +369,7 @@ def load_mission_file(path: str | Path) -> MissionFile:
     except OSError as exc:
         raise MissionError(f"{p}: cannot read mission file ({exc.strerror})") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -338,6 +394,9 @@ def _check_geometry(m: MissionFile, source: str) -> None:
     for i, ob in enumerate(m.world.obstacles):
         inside(ob.lo, f"world.obstacles[{i}].lo")
         inside(ob.hi, f"world.obstacles[{i}].hi")
+        for name, point in [("world.start", m.world.start), *_key_points(m)]:
+            if all(ob.lo[a] <= point[a] <= ob.hi[a] for a in range(3)):
+                problems.append(f"{name}: point {list(point)} lies inside world.obstacles[{i}]")
     if isinstance(m.mission, PipelineMission):
         _check_pipeline(m.mission, inside, problems)
     else:
@@ -345,6 +404,8 @@ def _check_geometry(m: MissionFile, source: str) -> None:
             inside(p, f"mission.whale.path[{i}]")
         inside(m.mission.area.lo, "mission.area.lo")
         inside(m.mission.area.hi, "mission.area.hi")
+        if m.vehicle.sensors.camera is None:
+            problems.append("vehicle.sensors.camera: whale tracking needs a camera (got null)")
     for i, cur in enumerate(m.currents):
         inside(cur.lo, f"currents[{i}].lo")
         inside(cur.hi, f"currents[{i}].hi")
@@ -352,7 +413,7 @@ def _check_geometry(m: MissionFile, source: str) -> None:
         _check_event(ev, i, m, inside, problems)
     if isinstance(m.plan, list):
         for i, prim in enumerate(m.plan):
-            _check_primitive(prim, f"plan[{i}]", size, problems)
+            _check_primitive(prim, f"plan[{i}]", m, problems)
     if problems:
         raise MissionError("\n".join(f"{source}: {p}" for p in problems))
 
@@ -386,6 +447,11 @@ def _check_event(ev: Any, i: int, m: MissionFile, inside: Any, problems: list[st
     elif isinstance(ev, SensorFails):
         if ev.kind == "capability_fails" and not ev.capability:
             problems.append(f"{where}.capability: capability_fails needs the capability's name")
+        elif ev.kind == "capability_fails" and ev.capability not in capabilities(m):
+            problems.append(
+                f"{where}.capability: the vehicle has no capability {ev.capability!r} "
+                f"(it has: {', '.join(sorted(capabilities(m)))})"
+            )
         if ev.kind == "camera_fails" and m.vehicle.sensors.camera is None:
             problems.append(f"{where}: camera_fails, but vehicle.sensors.camera is not fitted")
         if ev.kind == "sonar_fails" and m.vehicle.sensors.imaging_sonar is None:
@@ -404,9 +470,24 @@ _PRIMITIVE_NEEDS = {
     "heading": ("heading",),
     "hover": ("steps",),
 }
+_PIPELINE_ONLY = ("trackPipeline",)
+_WHALE_ONLY = ("waitForTarget", "followTarget")
+BASE_CAPABILITIES = ("thrusters", "camera", "imaging_sonar", "pressure_sensor", "imu")
 
 
-def _check_primitive(prim: PrimitiveSpec, where: str, size: Point, problems: list[str]) -> None:
+def capabilities(m: MissionFile) -> set[str]:
+    """Every capability name the mission's vehicle has."""
+    return set(BASE_CAPABILITIES) | set(m.vehicle.extra_capabilities)
+
+
+def _key_points(m: MissionFile) -> list[tuple[str, Point]]:
+    if isinstance(m.mission, PipelineMission):
+        return [(f"mission.pipeline[{i}]", p) for i, p in enumerate(m.mission.pipeline)]
+    return []
+
+
+def _check_primitive(prim: PrimitiveSpec, where: str, m: MissionFile, problems: list[str]) -> None:
+    size = m.world.size
     for name in _PRIMITIVE_NEEDS.get(prim.primitive, ()):
         if getattr(prim, name) is None:
             problems.append(f"{where}: {prim.primitive} needs the parameter '{name}'")
@@ -414,3 +495,17 @@ def _check_primitive(prim: PrimitiveSpec, where: str, size: Point, problems: lis
         v = getattr(prim, name)
         if v is not None and not 0 <= v < size[axis]:
             problems.append(f"{where}.{name}: {v} is outside the world (size {size[axis]})")
+    pipeline = isinstance(m.mission, PipelineMission)
+    if (prim.primitive in _PIPELINE_ONLY and not pipeline) or (
+        prim.primitive in _WHALE_ONLY and pipeline
+    ):
+        problems.append(f"{where}: {prim.primitive} does not belong in a {m.mission.type} mission")
+    if prim.to_index is not None and isinstance(m.mission, PipelineMission):
+        n = sum(
+            max(abs(b[a] - c[a]) for a in range(3))
+            for c, b in zip(m.mission.pipeline, m.mission.pipeline[1:], strict=False)
+        )
+        if not 0 <= prim.to_index <= n:
+            problems.append(
+                f"{where}.to_index: {prim.to_index} is not a pipeline cell index in [0, {n}]"
+            )

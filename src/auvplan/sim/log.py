@@ -8,6 +8,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
+from auvplan.adapter.record import ReplanRecord
+
+__all__ = ["EventRecord", "ReplanRecord", "RunLog", "SceneInfo", "StepRecord"]
+
 Outcome = Literal["completed", "aborted", "failed"]
 Cell = tuple[int, int, int]
 
@@ -26,20 +30,6 @@ class StepRecord:
     pushed: bool = False
     whale_cell: Cell | None = None
     whale_perceived: bool = False
-
-
-@dataclass
-class ReplanRecord:
-    """One call of the mission adapter."""
-
-    cause: str
-    step: int
-    seconds: float
-    n_states: int
-    algorithm: str
-    plan_length: int
-    feasible: bool
-    iterations: int = 0
 
 
 @dataclass
@@ -81,6 +71,7 @@ class RunLog:
     replans: list[ReplanRecord] = field(default_factory=list)
     events: list[EventRecord] = field(default_factory=list)
     plan: list[str] = field(default_factory=list)
+    final_plan: list[str] = field(default_factory=list)
     scene: SceneInfo | None = None
     whale: dict[str, Any] | None = None
     pipeline: dict[str, Any] | None = None
@@ -102,6 +93,7 @@ class RunLog:
             "trajectory": [list(c) for c in self.trajectory],
             "events": [asdict(e) for e in self.events],
             "plan": list(self.plan),
+            "final_plan": list(self.final_plan),
             "step_records": [asdict(s) for s in self.step_records],
             "scene": asdict(self.scene) if self.scene else None,
         }

@@ -133,10 +133,11 @@ class Simulation:
     def _inspect(self) -> None:
         """Truth-side bookkeeping: pipeline cells imaged by a working sensor."""
         pipeline = self.mission.pipeline
-        if pipeline is None or self.executive.phase == 0:
+        prim = self.executive.current
+        if pipeline is None or prim is None or prim.name != "trackPipeline":
             return
         levels = self.adapter.sensor_levels(self.vehicle)
-        if levels is None:
+        if levels is None or levels.name != prim.sensor:
             return
         for i, c in enumerate(pipeline.cells):
             if i not in self.inspected and chebyshev(c, self.vehicle.cell) <= levels.view:
@@ -189,6 +190,9 @@ class Simulation:
         log.steps = step
         log.replans = list(ex.replans)
         log.plan = log.plan or ex.plan.describe()
+        log.final_plan = ex.plan.describe()
+        log.events.extend(EventRecord(s, "alarm", text) for s, text in ex.status.notes)
+        log.events.sort(key=lambda e: e.step)
         if v.cell[2] == 0 and v.mode == Mode.RUNNING:
             v.mode = Mode.SURFACED
         outcome, reason = self._outcome(step)

@@ -1,0 +1,19 @@
+"""The record the mission adapter keeps of each replan."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class ReplanRecord:
+    """One call of the mission adapter: why, when, how long, how big, and what it gave."""
+
+    cause: str
+    step: int
+    seconds: float
+    n_states: int
+    algorithm: str
+    plan_length: int
+    feasible: bool
+    iterations: int = 0
