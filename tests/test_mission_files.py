@@ -225,7 +225,8 @@ BAD_MISSIONS: list[tuple[str, str, Callable[[dict[str, Any]], None], str, str]] 
     # operator plans
     ("plan-primitive-unknown", "pipeline", put("plan", [{"primitive": "teleport"}]),
      "plan[0].primitive", "Input should be 'initializeVehicle'"),
-    ("plan-word-unknown", "pipeline", put("plan", "manual"), "plan", "must be 'auto' or a list of primitives"),
+    ("plan-word-unknown", "pipeline", put("plan", "manual"), "plan",
+     "must be 'auto' or a list of primitives"),
     ("goto-missing-y", "pipeline",
      put("plan", [{"primitive": "depth", "z": 27}, {"primitive": "goto", "x": 5}]),
      "plan[1]", "goto needs the parameter 'y'"),
@@ -311,7 +312,7 @@ BAD_FILES: list[tuple[str, str, str]] = [
      "invalid YAML at line 3"),
     ("yaml-bad-indent", "name: x\n  mission: y\n", "invalid YAML at line 2"),
     ("yaml-tab", "\tname: x\n", "invalid YAML at line 1"),
-    ("yaml-list", "- name: x\n- name: y\n", "a mission file must be a mapping of fields, got a list"),
+    ("yaml-list", "- name: x\n- name: y\n", "must be a mapping of fields, got a list"),
     ("yaml-scalar", "just a sentence\n", "must be a mapping of fields, got a single value"),
     ("unknown-key-in-file", "name: x\nmision: {type: pipeline_tracking}\n",
      "mision: Extra inputs are not permitted"),

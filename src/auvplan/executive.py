@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter, ReplanResult
-from auvplan.adapter.record import ReplanRecord
 from auvplan.adapter.pipeline import advance_phase
+from auvplan.adapter.record import ReplanRecord
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive, steer, steer_heading
 from auvplan.vehicle import Mode, VehicleState

@@ -20,13 +20,13 @@ from auvplan.adapter.pipeline import (
     SensorLevels,
     build_pipeline_mdp,
 )
+from auvplan.adapter.record import ReplanRecord
 from auvplan.adapter.whale import WhaleMDP, WhaleRewardSpec, build_whale_mdp, dominant_direction
 from auvplan.mdp import TabularMDP, policy_iteration, prioritized_sweeping, value_iteration
 from auvplan.mdp.learners import dyna_q, q_learning
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive
 from auvplan.mission.schema import PipelineMission, WhaleMission
-from auvplan.adapter.record import ReplanRecord
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import SimpleAction
 from auvplan.world.model import WorldModel

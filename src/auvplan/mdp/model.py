@@ -313,7 +313,10 @@ def _expected_reward(R: Any, mats: list[sp.csr_matrix], n_states: int) -> NDArra
     n_actions = len(mats)
     if isinstance(R, list | tuple) and len(R) == n_actions and sp.issparse(R[0]):
         return np.column_stack(
-            [np.asarray(m.multiply(sp.csr_matrix(r)).sum(axis=1)).ravel() for m, r in zip(mats, R, strict=True)]
+            [
+                np.asarray(m.multiply(sp.csr_matrix(r)).sum(axis=1)).ravel()
+                for m, r in zip(mats, R, strict=True)
+            ]
         )
     r = np.asarray(R, dtype=np.float64)
     if r.shape == (n_states, n_actions):

@@ -11,7 +11,7 @@ a target that the executive steers to in closed loop.
 | heading | heading | thrusters, imu | turn to a compass heading |
 | depth | z | thrusters, pressure_sensor | climb or dive to depth z |
 | goto | x, y | thrusters, imu | go to <x, y> at this depth |
-| trackPipeline | to (a cell, from the adapter) or to_index, sensor | thrusters, imu, the sensor | follow the pipeline |
+| trackPipeline | to (cell) or to_index; sensor | thrusters, imu, the sensor | follow the pipeline |
 | waitForTarget | steps (timeout) | camera | hold until the whale is seen |
 | followTarget |  | thrusters, imu, camera | follow the whale |
 | hover | steps | thrusters | hold station |

@@ -369,7 +369,7 @@ def load_mission_file(path: str | Path) -> MissionFile:
     except OSError as exc:
         raise MissionError(f"{p}: cannot read mission file ({exc.strerror})") from None
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
