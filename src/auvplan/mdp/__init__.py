@@ -9,6 +9,7 @@ from auvplan.mdp.model import MDPError, TabularMDP
 
 __all__ = ["MDPError", "TabularMDP"]
 
+from auvplan.mdp.learners import LearningResult, TDResult, dyna_q, q_learning, sarsa, td0
 from auvplan.mdp.planners import (
     PlanningResult,
     finite_horizon,
@@ -17,6 +18,14 @@ from auvplan.mdp.planners import (
     prioritized_sweeping,
     relative_value_iteration,
     value_iteration,
+)
+from auvplan.mdp.schedules import (
+    Constant,
+    Exponential,
+    Linear,
+    Schedule,
+    VisitCount,
+    as_schedule,
 )
 
 __all__ += [
@@ -27,4 +36,19 @@ __all__ += [
     "prioritized_sweeping",
     "relative_value_iteration",
     "value_iteration",
+]
+
+__all__ += [
+    "Constant",
+    "Exponential",
+    "LearningResult",
+    "Linear",
+    "Schedule",
+    "TDResult",
+    "VisitCount",
+    "as_schedule",
+    "dyna_q",
+    "q_learning",
+    "sarsa",
+    "td0",
 ]
