@@ -16,9 +16,9 @@ from numpy.typing import NDArray
 
 from auvplan.adapter.pipeline import (
     PipelineMDP,
+    PipelineModelCache,
     PipelineRewardSpec,
     SensorLevels,
-    build_pipeline_mdp,
 )
 from auvplan.adapter.record import ReplanRecord
 from auvplan.adapter.whale import WhaleMDP, WhaleRewardSpec, build_whale_mdp, dominant_direction
@@ -104,6 +104,8 @@ class MissionAdapter:
         self.spec = mission.spec.adapter
         self.seed = seed
         self._warm: NDArray[np.float64] | None = None
+        self._warm_key: object = None
+        self._cache: PipelineModelCache | None = None
         self._calls = 0
         warm_up(self.spec)
 
@@ -129,32 +131,13 @@ class MissionAdapter:
             missing = [c for c in ("thrusters", *PIPELINE_SENSORS) if not vehicle.has(c)]
             reason = f"no working means to inspect the pipeline (failed: {', '.join(missing)})"
             return self._infeasible(cause, step, t0, 0, reason)
-        m = self.mission.spec.mission
-        assert isinstance(m, PipelineMission)
-        rewards = PipelineRewardSpec(
-            m.rewards.entrance, m.rewards.completion, m.rewards.energy_per_wh
-        )
-        pm = build_pipeline_mdp(
-            self.mission.grid,
-            model,
-            sensor,
-            rewards,
-            self.mission.energy,
-            self.spec.gamma,
-            phase,
-            vehicle.cell,
-            self.spec.planning_margin,
-        )
+        cache = self._pipeline_cache()
+        pm = cache.mdp(model, sensor, phase, vehicle.cell)
         s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
-        warm = (
-            self._warm
-            if self._warm is not None and self._warm.shape == (pm.mdp.n_states,)
-            else None
-        )
+        warm = self._warm if self._warm_key == cache.key else None
         sol = solve(pm.mdp, self.spec, s0, self.seed + self._calls, warm)
         self._calls += 1
-        if sol.V is not None:
-            self._warm = sol.V
+        self._warm, self._warm_key = sol.V, cache.key
         steps = rollout(pm.mdp, sol.policy, s0, self.spec.max_plan_steps)
         n = pm.mdp.n_states
         if steps is None:
@@ -182,6 +165,22 @@ class MissionAdapter:
             sol.iterations,
         )
         return ReplanResult(plan, record, sensor=sensor.name)
+
+    def _pipeline_cache(self) -> PipelineModelCache:
+        """The MDP kept between replans (patched where the world model changed)."""
+        if self._cache is None:
+            m = self.mission.spec.mission
+            assert isinstance(m, PipelineMission) and self.mission.pipeline is not None
+            r = m.rewards
+            self._cache = PipelineModelCache(
+                self.mission.grid,
+                self.mission.pipeline,
+                PipelineRewardSpec(r.entrance, r.completion, r.energy_per_wh),
+                self.mission.energy,
+                self.spec.gamma,
+                self.spec.planning_margin,
+            )
+        return self._cache
 
     def _plan_energy(
         self, model: WorldModel, vehicle: VehicleState, planned: list[PlannedStep]

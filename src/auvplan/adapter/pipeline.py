@@ -173,11 +173,12 @@ def phase_boxes(
             lo, hi = (0, 0, 0), (grid.nx - 1, grid.ny - 1, grid.nz - 1)
         else:
             pts = [pipeline.entrance] if p == 0 else [segs[p - 1].start, segs[p - 1].end]
-            if p == first_phase:
-                pts.append(vehicle)
             arr = np.array(pts)
             lo_a = np.maximum(arr.min(0) - margin, 0)
             hi_a = np.minimum(arr.max(0) + margin, np.array(grid.shape) - 1)
+            if p == first_phase:  # the vehicle must be inside; grow the box only if it is not
+                lo_a = np.minimum(lo_a, np.asarray(vehicle))
+                hi_a = np.maximum(hi_a, np.asarray(vehicle))
             lo = (int(lo_a[0]), int(lo_a[1]), int(lo_a[2]))
             hi = (int(hi_a[0]), int(hi_a[1]), int(hi_a[2]))
         box = PhaseBox(p, lo, hi, offset)
@@ -198,43 +199,20 @@ def build_pipeline_mdp(
     margin: int | None = None,
 ) -> PipelineMDP:
     """Assemble the successor arrays for phases first_phase .. n_legs (see module doc)."""
-    pipeline = model.pipeline
-    if pipeline is None:
+    if model.pipeline is None:
         raise ValueError("the world model has no pipeline")
-    if margin is not None:
-        margin = max(margin, sensor.view + 1)
-    start = vehicle if vehicle is not None else pipeline.entrance
-    boxes = phase_boxes(grid, pipeline, first_phase, start, margin)
-    blocked = grid.occupancy(model.blocked)
-    cur_dir, cur_str = model.current_fields()
-    K = 2 if bool(np.any(cur_str > 0)) else 1
-    parts = [
-        _phase_arrays(
-            box, boxes, grid, pipeline, blocked, cur_dir, cur_str, K, sensor, rewards, energy
-        )
-        for box in boxes
-    ]
-    S = boxes[-1].offset + boxes[-1].n_states + 1
-    done_row = (np.full((1, N_ACTIONS, K), S - 1), _unit_prob(K), np.zeros((1, N_ACTIONS)))
-    next_state = np.concatenate([p[0] for p in parts] + [done_row[0]]).astype(np.int32)
-    prob = np.concatenate([p[1] for p in parts] + [done_row[1]])
-    reward = np.concatenate([p[2] for p in parts] + [done_row[2]])
-    terminal = np.zeros(S, dtype=bool)
-    terminal[-1] = True
-    mdp = TabularMDP(next_state, prob, reward, gamma, terminal, ACTION_NAMES)
-    return PipelineMDP(mdp, boxes, pipeline, sensor)
-
-
-def _unit_prob(K: int) -> NDArray[np.float64]:
-    p = np.zeros((1, N_ACTIONS, K))
-    p[..., 0] = 1.0
-    return p
+    cache = PipelineModelCache(grid, model.pipeline, rewards, energy, gamma, margin)
+    return cache.mdp(model, sensor, first_phase, vehicle)
 
 
 UNIT_MOVES = np.array(
     [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, -1], [0, 0, 1], [0, 0, 0]],
     dtype=np.int64,
 )
+NO_MOVE = 6
+_H = np.arange(N_HEADINGS)[:, None]
+_A = np.arange(N_ACTIONS)[None, :]
+_DELTA, _NEW_H = action_effect(_A, _H)  # (H, A, 3), (H, A)
 
 
 def _move_id(delta: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -243,96 +221,291 @@ def _move_id(delta: NDArray[np.int64]) -> NDArray[np.int64]:
     return np.argmax(eq, axis=-1)
 
 
+_MOVE_ID = _move_id(_DELTA)  # (H, A)
+
+
+@dataclass
+class _BoxTables:
+    """What a phase box's rows are built from, apart from the believed currents: the box's
+    cells, each cell's neighbour by each unit move (blocked and out-of-box moves stay), and
+    the leg geometry (progress u, sensor level, completion) of every cell."""
+
+    box: PhaseBox
+    cells: NDArray[np.int64]
+    gidx: NDArray[np.int64]
+    nbr: NDArray[np.int64]
+    along: NDArray[np.float64] | None
+    level: NDArray[np.float64] | None
+    done: NDArray[np.bool_]
+    advance_base: NDArray[np.int64]
+    last: bool
+
+
 def _neighbours(
     box: PhaseBox, grid: Grid, blocked: NDArray[np.bool_], cells: NDArray[np.int64]
 ) -> NDArray[np.int64]:
-    """(m, 7) local index reached from each box cell by each unit move; a move out of the
+    """(m, 7) local index reached from each cell by each unit move; a move out of the
     grid or the box or into a blocked cell leaves the vehicle where it is."""
     target = cells[:, None, :] + UNIT_MOVES[None]
     local = box.local_index(target)
     safe = np.clip(target, 0, np.array(grid.shape) - 1)
     ok = grid.in_bounds(target) & (local >= 0) & ~blocked[safe[..., 0], safe[..., 1], safe[..., 2]]
-    return np.where(ok, local, np.arange(len(cells))[:, None])
+    own = box.local_index(cells)
+    return np.where(ok, local, own[:, None])
 
 
-def _phase_arrays(
+def _box_tables(
     box: PhaseBox,
     boxes: list[PhaseBox],
     grid: Grid,
     pipeline: Pipeline,
     blocked: NDArray[np.bool_],
-    cur_dir: NDArray[np.int64],
-    cur_str: NDArray[np.float64],
+    sensor: SensorLevels,
+) -> _BoxTables:
+    cells = box.cells()
+    p = box.phase
+    last = p == len(pipeline.segments)
+    done = leg_done(pipeline, sensor.view, p, cells)
+    if last:
+        advance_base = np.full(len(cells), boxes[-1].offset + boxes[-1].n_states)
+    else:
+        nxt = boxes[p + 1 - boxes[0].phase]
+        local = nxt.local_index(cells)
+        done &= local >= 0
+        advance_base = nxt.offset + np.maximum(local, 0) * N_HEADINGS
+    along = level = None
+    if p > 0:
+        seg = pipeline.segments[p - 1]
+        along = seg.along(cells)
+        offset = seg.offset(cells)
+        level = np.where(offset <= sensor.view, sensor.level(offset), np.nan)
+    nbr = _neighbours(box, grid, blocked, cells)
+    return _BoxTables(
+        box, cells, grid.cell_index(cells), nbr, along, level, done, advance_base, last
+    )
+
+
+def _rows(
+    t: _BoxTables,
+    rows: NDArray[np.int64],
+    push: NDArray[np.int64],
+    strength: NDArray[np.float64],
     K: int,
     sensor: SensorLevels,
     rewards: PipelineRewardSpec,
     energy: EnergyModel,
 ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
-    """next_state, prob and reward rows of one phase's states, all (m, H, A[, K]) arrays of
-    box-local cell indices until the final state numbering."""
-    cells = box.cells()  # (m, 3)
-    m = len(cells)
-    gidx = grid.cell_index(cells)
-    nbr = _neighbours(box, grid, blocked, cells)
-    h_idx = np.arange(N_HEADINGS)[:, None]
-    a_idx = np.arange(N_ACTIONS)[None, :]
-    delta, new_h = action_effect(a_idx, h_idx)  # (H, A, 3), (H, A)
-    c1 = nbr[:, _move_id(delta)]  # (m, H, A)
+    """next_state (r, H, A, K), prob and reward (r, H, A) of the box cells `rows`, given the
+    believed current of every box cell (push: UNIT_MOVES index, strength)."""
+    c1 = t.nbr[rows][:, _MOVE_ID]  # (r, H, A)
+    s_rows = strength[rows][:, None, None]
     if K == 2:
-        push = _move_id(cur_dir[gidx])  # (m,): 6 = no current
-        c2 = nbr[c1, push[:, None, None]]
-        p_push = np.broadcast_to(cur_str[gidx][:, None, None], c1.shape)
-        succ = np.stack([c1, c2], axis=-1)  # (m, H, A, 2)
+        p_push = np.broadcast_to(s_rows, c1.shape)
+        c2 = t.nbr[c1, push[rows][:, None, None]]
+        succ = np.stack([c1, c2], axis=-1)
         prob = np.stack([1.0 - p_push, p_push], axis=-1)
     else:
         succ = c1[..., None]
         prob = np.ones((*c1.shape, 1))
-    succ_h = np.broadcast_to(new_h[None, :, :, None], succ.shape)
-
-    p = box.phase
-    last = p == len(pipeline.segments)
-    done_cell = leg_done(pipeline, sensor.view, p, cells)
-    if last:
-        adv_state = np.full(m, boxes[-1].offset + boxes[-1].n_states)
-        adv_idx = np.broadcast_to(adv_state[succ], succ.shape)
-    else:
-        nxt_box = boxes[p + 1 - boxes[0].phase]
-        nxt_local = nxt_box.local_index(cells)
-        done_cell &= nxt_local >= 0
-        adv_idx = nxt_box.offset + nxt_local[succ] * N_HEADINGS + succ_h
-    advance = done_cell[succ]
-    stay_idx = box.offset + succ * N_HEADINGS + succ_h
+    succ_h = np.broadcast_to(_NEW_H[None, :, :, None], succ.shape)
+    advance = t.done[succ]
+    adv_idx = t.advance_base[succ] + (0 if t.last else succ_h)
+    stay_idx = t.box.offset + succ * N_HEADINGS + succ_h
     next_state = np.where(advance, adv_idx, stay_idx)
-
-    r = _transition_reward(p, advance, last, cells, succ, pipeline, sensor, rewards)
-    step_e = energy.step_energy(
-        a_idx[None], h_idx[None], cur_dir[gidx][:, None, None, :], cur_str[gidx][:, None, None]
-    )
+    r = _reward_rows(t, rows, succ, advance, sensor, rewards)
+    direction = UNIT_MOVES[push[rows]]
+    step_e = energy.step_energy(_A[None], _H[None], direction[:, None, None, :], s_rows)
     reward = (prob * r).sum(-1) - rewards.energy_per_wh * step_e
-    shape = (box.n_states, N_ACTIONS, K)
-    return next_state.reshape(shape), prob.reshape(shape), reward.reshape(shape[:2])
+    return next_state, prob, reward
 
 
-def _transition_reward(
-    p: int,
-    advance: NDArray[np.bool_],
-    last: bool,
-    cells: NDArray[np.int64],
+def _reward_rows(
+    t: _BoxTables,
+    rows: NDArray[np.int64],
     succ: NDArray[np.int64],
-    pipeline: Pipeline,
+    advance: NDArray[np.bool_],
     sensor: SensorLevels,
     rewards: PipelineRewardSpec,
 ) -> NDArray[np.float64]:
-    """r(p, s, s') of the module docstring, for every (cell, heading, action, successor);
-    `succ` holds box-local indices of the successor cells."""
-    if p == 0:
+    """r(p, s, s') of the module docstring for the origin cells `rows` and successors `succ`
+    (box-local indices)."""
+    if t.along is None or t.level is None:  # the approach
         return np.where(advance, rewards.entrance, 0.0)
-    seg = pipeline.segments[p - 1]
-    along = seg.along(cells)
-    offset = seg.offset(cells)
-    du = along[succ] - along[:, None, None, None]
+    du = t.along[succ] - t.along[rows][:, None, None, None]
+    return _progress_reward(du, t.level[succ], advance, t.last, sensor, rewards)
+
+
+@dataclass
+class _Entry:
+    """A built MDP, the tables it came from, and the world-model facts it encodes."""
+
+    pmdp: PipelineMDP
+    tables: list[_BoxTables]
+    blocked: frozenset[Cell]
+    push: NDArray[np.int64]
+    strength: NDArray[np.float64]
+
+
+class PipelineModelCache:
+    """Builds the pipeline MDP and keeps it between replans: when only the believed currents
+    or the known obstacles changed, it rewrites the rows of the cells concerned in place
+    instead of rebuilding every state's successors (a replan's model update then costs the
+    size of the change, not of the MDP)."""
+
+    def __init__(
+        self,
+        grid: Grid,
+        pipeline: Pipeline,
+        rewards: PipelineRewardSpec,
+        energy: EnergyModel,
+        gamma: float,
+        margin: int | None,
+    ) -> None:
+        self.grid, self.pipeline = grid, pipeline
+        self.rewards, self.energy, self.gamma, self.margin = rewards, energy, gamma, margin
+        self._entry: _Entry | None = None
+        self.key: tuple[object, ...] | None = None
+        self.rows_rebuilt = 0
+
+    def mdp(
+        self, model: WorldModel, sensor: SensorLevels, first_phase: int, vehicle: Cell | None
+    ) -> PipelineMDP:
+        margin = None if self.margin is None else max(self.margin, sensor.view + 1)
+        start = vehicle if vehicle is not None else self.pipeline.entrance
+        boxes = phase_boxes(self.grid, self.pipeline, first_phase, start, margin)
+        cur_dir, cur_str = model.current_fields()
+        push, strength = _move_id(cur_dir), cur_str
+        K = 2 if bool(np.any(strength > 0)) else 1
+        key = (sensor, first_phase, tuple((b.lo, b.hi) for b in boxes), K)
+        blocked = frozenset(model.blocked)
+        entry = self._entry
+        if entry is None or key != self.key or not entry.blocked <= blocked:
+            self._entry = self._build(boxes, blocked, push, strength, K, sensor)
+            self.key = key
+        else:
+            self._patch(entry, blocked, push, strength, K, sensor)
+        assert self._entry is not None
+        return self._entry.pmdp
+
+    def _build(
+        self,
+        boxes: list[PhaseBox],
+        blocked: frozenset[Cell],
+        push: NDArray[np.int64],
+        strength: NDArray[np.float64],
+        K: int,
+        sensor: SensorLevels,
+    ) -> _Entry:
+        occ = self.grid.occupancy(blocked)
+        tables = [_box_tables(b, boxes, self.grid, self.pipeline, occ, sensor) for b in boxes]
+        parts = []
+        for t in tables:
+            rows = np.arange(len(t.cells))
+            ns, pr, rw = _rows(
+                t, rows, push[t.gidx], strength[t.gidx], K, sensor, self.rewards, self.energy
+            )
+            parts.append(
+                (
+                    ns.reshape(-1, N_ACTIONS, K),
+                    pr.reshape(-1, N_ACTIONS, K),
+                    rw.reshape(-1, N_ACTIONS),
+                )
+            )
+        S = boxes[-1].offset + boxes[-1].n_states + 1
+        done_prob = np.zeros((1, N_ACTIONS, K))
+        done_prob[..., 0] = 1.0
+        next_state = np.concatenate([p[0] for p in parts] + [np.full((1, N_ACTIONS, K), S - 1)])
+        prob = np.concatenate([p[1] for p in parts] + [done_prob])
+        reward = np.concatenate([p[2] for p in parts] + [np.zeros((1, N_ACTIONS))])
+        terminal = np.zeros(S, dtype=bool)
+        terminal[-1] = True
+        mdp = TabularMDP(
+            next_state.astype(np.int32), prob, reward, self.gamma, terminal, ACTION_NAMES
+        )
+        self.rows_rebuilt = S - 1
+        return _Entry(
+            PipelineMDP(mdp, boxes, self.pipeline, sensor), tables, blocked, push, strength
+        )
+
+    def _patch(
+        self,
+        entry: _Entry,
+        blocked: frozenset[Cell],
+        push: NDArray[np.int64],
+        strength: NDArray[np.float64],
+        K: int,
+        sensor: SensorLevels,
+    ) -> None:
+        changed_cells = (push != entry.push) | (strength != entry.strength)
+        new_blocked = blocked - entry.blocked
+        near = _near(self.grid, new_blocked, 2)
+        touch = _near(self.grid, new_blocked, 1)
+        occ = self.grid.occupancy(blocked) if new_blocked else None
+        mdp = entry.pmdp.mdp
+        self.rows_rebuilt = 0
+        for t in entry.tables:
+            if occ is not None:
+                rows_nbr = np.flatnonzero(touch[t.gidx])
+                t.nbr[rows_nbr] = _neighbours(t.box, self.grid, occ, t.cells[rows_nbr])
+            rows = np.flatnonzero(changed_cells[t.gidx] | near[t.gidx])
+            if len(rows) == 0:
+                continue
+            ns, pr, rw = _rows(
+                t, rows, push[t.gidx], strength[t.gidx], K, sensor, self.rewards, self.energy
+            )
+            states = (t.box.offset + rows[:, None] * N_HEADINGS + np.arange(N_HEADINGS)).ravel()
+            mdp.next_state[states] = ns.reshape(-1, N_ACTIONS, K)
+            mdp.prob[states] = pr.reshape(-1, N_ACTIONS, K)
+            mdp.reward[states] = rw.reshape(-1, N_ACTIONS)
+            self.rows_rebuilt += len(states)
+        entry.blocked, entry.push, entry.strength = blocked, push, strength
+
+
+def _near(grid: Grid, cells: frozenset[Cell] | set[Cell], radius: int) -> NDArray[np.bool_]:
+    """Flat mask of the cells within Chebyshev `radius` of any of `cells`."""
+    occ = grid.occupancy(cells)
+    if radius > 0 and occ.any():
+        from scipy.ndimage import maximum_filter
+
+        occ = maximum_filter(occ, size=2 * radius + 1, mode="constant", cval=False)
+    return occ.ravel()
+
+
+def transition_reward(
+    pipeline: Pipeline,
+    sensor: SensorLevels,
+    rewards: PipelineRewardSpec,
+    phase: int,
+    cell: Cell,
+    next_cell: Cell,
+) -> float:
+    """r(p, s, s') of the module docstring for one realised transition, energy excluded:
+    the reward the MDP's rows are built from (for environments that step the true world)."""
+    c = np.array([cell, next_cell], dtype=np.int64)
+    advance = bool(leg_done(pipeline, sensor.view, phase, c[1:])[0])
+    if phase == 0:
+        return rewards.entrance if advance else 0.0
+    seg = pipeline.segments[phase - 1]
+    along, offset = seg.along(c), seg.offset(c)
+    level = np.where(offset <= sensor.view, sensor.level(offset), np.nan)
+    last = phase == len(pipeline.segments)
+    r = _progress_reward(
+        along[1:] - along[0], level[1:], np.array([advance]), last, sensor, rewards
+    )
+    return float(r[0])
+
+
+def _progress_reward(
+    du: NDArray[np.float64],
+    level: NDArray[np.float64],
+    advance: NDArray[np.bool_],
+    last: bool,
+    sensor: SensorLevels,
+    rewards: PipelineRewardSpec,
+) -> NDArray[np.float64]:
+    """The tracking reward of the module docstring from the progress du, the sensor level at
+    the successor (NaN: out of view) and whether the step completes the leg."""
     top = sensor.levels[0]
-    level = np.where(offset <= sensor.view, sensor.level(offset), np.nan)[succ]
     r = np.where(np.isnan(level), sensor.lost, np.nan_to_num(level) * np.maximum(du, 0.0))
     r = r - top * np.maximum(-du, 0.0)
     if last:

@@ -10,6 +10,7 @@ up, down, and hover (station keeping).
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -114,7 +115,7 @@ class Grid:
         )
         return np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1).astype(np.int64)
 
-    def occupancy(self, cells: set[Cell] | list[Cell]) -> NDArray[np.bool_]:
+    def occupancy(self, cells: Collection[Cell]) -> NDArray[np.bool_]:
         """A boolean (nx, ny, nz) array, True at the given cells."""
         occ = np.zeros(self.shape, dtype=bool)
         if cells:
