@@ -44,10 +44,12 @@ The only way to collect reward is to inspect the pipeline, in order, to its end.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from auvplan.adapter._build_kernel import box_neighbours, write_rows
 from auvplan.mdp import TabularMDP
 from auvplan.vehicle import EnergyModel
 from auvplan.world.grid import ACTION_NAMES, N_ACTIONS, N_HEADINGS, Cell, Grid, action_effect
@@ -246,12 +248,14 @@ def _neighbours(
 ) -> NDArray[np.int64]:
     """(m, 7) local index reached from each cell by each unit move; a move out of the
     grid or the box or into a blocked cell leaves the vehicle where it is."""
-    target = cells[:, None, :] + UNIT_MOVES[None]
-    local = box.local_index(target)
-    safe = np.clip(target, 0, np.array(grid.shape) - 1)
-    ok = grid.in_bounds(target) & (local >= 0) & ~blocked[safe[..., 0], safe[..., 1], safe[..., 2]]
-    own = box.local_index(cells)
-    return np.where(ok, local, own[:, None])
+    return box_neighbours(
+        np.ascontiguousarray(cells, dtype=np.int64),
+        box.local_index(cells).astype(np.int64),
+        UNIT_MOVES,
+        np.asarray(box.lo, dtype=np.int64),
+        np.asarray(box.shape, dtype=np.int64),
+        np.ascontiguousarray(blocked),
+    )
 
 
 def _box_tables(
@@ -285,54 +289,51 @@ def _box_tables(
     )
 
 
-def _rows(
+def _write_rows(
     t: _BoxTables,
     rows: NDArray[np.int64],
     push: NDArray[np.int64],
     strength: NDArray[np.float64],
-    K: int,
     sensor: SensorLevels,
     rewards: PipelineRewardSpec,
     energy: EnergyModel,
-) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
-    """next_state (r, H, A, K), prob and reward (r, H, A) of the box cells `rows`, given the
-    believed current of every box cell (push: UNIT_MOVES index, strength)."""
-    c1 = t.nbr[rows][:, _MOVE_ID]  # (r, H, A)
-    s_rows = strength[rows][:, None, None]
-    if K == 2:
-        p_push = np.broadcast_to(s_rows, c1.shape)
-        c2 = t.nbr[c1, push[rows][:, None, None]]
-        succ = np.stack([c1, c2], axis=-1)
-        prob = np.stack([1.0 - p_push, p_push], axis=-1)
-    else:
-        succ = c1[..., None]
-        prob = np.ones((*c1.shape, 1))
-    succ_h = np.broadcast_to(_NEW_H[None, :, :, None], succ.shape)
-    advance = t.done[succ]
-    adv_idx = t.advance_base[succ] + (0 if t.last else succ_h)
-    stay_idx = t.box.offset + succ * N_HEADINGS + succ_h
-    next_state = np.where(advance, adv_idx, stay_idx)
-    r = _reward_rows(t, rows, succ, advance, sensor, rewards)
-    direction = UNIT_MOVES[push[rows]]
-    step_e = energy.step_energy(_A[None], _H[None], direction[:, None, None, :], s_rows)
-    reward = (prob * r).sum(-1) - rewards.energy_per_wh * step_e
-    return next_state, prob, reward
-
-
-def _reward_rows(
-    t: _BoxTables,
-    rows: NDArray[np.int64],
-    succ: NDArray[np.int64],
-    advance: NDArray[np.bool_],
-    sensor: SensorLevels,
-    rewards: PipelineRewardSpec,
-) -> NDArray[np.float64]:
-    """r(p, s, s') of the module docstring for the origin cells `rows` and successors `succ`
-    (box-local indices)."""
-    if t.along is None or t.level is None:  # the approach
-        return np.where(advance, rewards.entrance, 0.0)
-    du = t.along[succ] - t.along[rows][:, None, None, None]
-    return _progress_reward(du, t.level[succ], advance, t.last, sensor, rewards)
+    mdp_arrays: tuple[NDArray[np.integer[Any]], NDArray[np.float64], NDArray[np.float64]],
+) -> None:
+    """Write the rows of the box cells `rows` (all headings and actions) into the MDP's
+    arrays, given every box cell's believed current (push: UNIT_MOVES index, strength)."""
+    next_state, prob, reward = mdp_arrays
+    # E(a, h, current) = e0[h, a] + strength * ek[push, h, a], from the energy model itself
+    e0 = np.ascontiguousarray(np.broadcast_to(energy.step_energy(_A, _H), _MOVE_ID.shape))
+    ek = np.stack(
+        [energy.step_energy(_A, _H, UNIT_MOVES[d], 1.0) - e0 for d in range(len(UNIT_MOVES))]
+    )
+    tracking = t.along is not None and t.level is not None
+    empty = np.zeros(1)
+    write_rows(
+        rows.astype(np.int64),
+        t.nbr,
+        _MOVE_ID,
+        _NEW_H.astype(np.int64),
+        push.astype(np.int64),
+        strength.astype(np.float64),
+        t.done,
+        t.advance_base.astype(np.int64),
+        t.last,
+        t.box.offset,
+        t.along if t.along is not None else empty,
+        t.level if t.level is not None else empty,
+        tracking,
+        sensor.levels[0],
+        sensor.lost,
+        rewards.entrance,
+        rewards.completion,
+        e0,
+        ek,
+        rewards.energy_per_wh,
+        next_state,
+        prob,
+        reward,
+    )
 
 
 @dataclass
@@ -398,30 +399,27 @@ class PipelineModelCache:
     ) -> _Entry:
         occ = self.grid.occupancy(blocked)
         tables = [_box_tables(b, boxes, self.grid, self.pipeline, occ, sensor) for b in boxes]
-        parts = []
+        S = boxes[-1].offset + boxes[-1].n_states + 1
+        next_state = np.empty((S, N_ACTIONS, K), dtype=np.int32)
+        prob = np.empty((S, N_ACTIONS, K))
+        reward = np.empty((S, N_ACTIONS))
         for t in tables:
             rows = np.arange(len(t.cells))
-            ns, pr, rw = _rows(
-                t, rows, push[t.gidx], strength[t.gidx], K, sensor, self.rewards, self.energy
+            _write_rows(
+                t,
+                rows,
+                push[t.gidx],
+                strength[t.gidx],
+                sensor,
+                self.rewards,
+                self.energy,
+                (next_state, prob, reward),
             )
-            parts.append(
-                (
-                    ns.reshape(-1, N_ACTIONS, K),
-                    pr.reshape(-1, N_ACTIONS, K),
-                    rw.reshape(-1, N_ACTIONS),
-                )
-            )
-        S = boxes[-1].offset + boxes[-1].n_states + 1
-        done_prob = np.zeros((1, N_ACTIONS, K))
-        done_prob[..., 0] = 1.0
-        next_state = np.concatenate([p[0] for p in parts] + [np.full((1, N_ACTIONS, K), S - 1)])
-        prob = np.concatenate([p[1] for p in parts] + [done_prob])
-        reward = np.concatenate([p[2] for p in parts] + [np.zeros((1, N_ACTIONS))])
+        next_state[-1], prob[-1], reward[-1] = S - 1, 0.0, 0.0
+        prob[-1, :, 0] = 1.0
         terminal = np.zeros(S, dtype=bool)
         terminal[-1] = True
-        mdp = TabularMDP(
-            next_state.astype(np.int32), prob, reward, self.gamma, terminal, ACTION_NAMES
-        )
+        mdp = TabularMDP(next_state, prob, reward, self.gamma, terminal, ACTION_NAMES)
         self.rows_rebuilt = S - 1
         return _Entry(
             PipelineMDP(mdp, boxes, self.pipeline, sensor), tables, blocked, push, strength
@@ -450,14 +448,11 @@ class PipelineModelCache:
             rows = np.flatnonzero(changed_cells[t.gidx] | near[t.gidx])
             if len(rows) == 0:
                 continue
-            ns, pr, rw = _rows(
-                t, rows, push[t.gidx], strength[t.gidx], K, sensor, self.rewards, self.energy
+            arrays = (mdp.next_state, mdp.prob, mdp.reward)
+            _write_rows(
+                t, rows, push[t.gidx], strength[t.gidx], sensor, self.rewards, self.energy, arrays
             )
-            states = (t.box.offset + rows[:, None] * N_HEADINGS + np.arange(N_HEADINGS)).ravel()
-            mdp.next_state[states] = ns.reshape(-1, N_ACTIONS, K)
-            mdp.prob[states] = pr.reshape(-1, N_ACTIONS, K)
-            mdp.reward[states] = rw.reshape(-1, N_ACTIONS)
-            self.rows_rebuilt += len(states)
+            self.rows_rebuilt += len(rows) * N_HEADINGS
         entry.blocked, entry.push, entry.strength = blocked, push, strength
 
 

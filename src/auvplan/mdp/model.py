@@ -25,6 +25,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from auvplan.errors import AuvplanError
+from auvplan.mdp._validate import arrays_valid
 
 ROW_SUM_TOLERANCE = 1e-9
 
@@ -116,6 +117,14 @@ class TabularMDP:
 
     @staticmethod
     def _check_values(ns: np.ndarray, pr: np.ndarray, rw: np.ndarray, n_states: int) -> None:
+        if ns.dtype in (np.int32, np.int64) and arrays_valid(
+            np.ascontiguousarray(ns),
+            np.ascontiguousarray(pr),
+            np.ascontiguousarray(rw),
+            n_states,
+            ROW_SUM_TOLERANCE,
+        ):
+            return
         bad = (ns < 0) | (ns >= n_states)
         if bad.any():
             s, a, k = _first_bad(bad)
@@ -335,8 +344,16 @@ def _expected_reward(R: Any, mats: list[sp.csr_matrix], n_states: int) -> NDArra
 def _make_absorbing(
     ns: np.ndarray, pr: np.ndarray, rw: np.ndarray, term: NDArray[np.bool_]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    ns, pr, rw = ns.copy(), pr.copy(), rw.copy()
     idx = np.flatnonzero(term)
+    unit = np.zeros(pr.shape[1:])
+    unit[:, 0] = 1.0
+    if (
+        np.all(ns[idx][:, :, 0] == idx[:, None])
+        and np.all(pr[idx] == unit)
+        and not np.any(rw[idx])
+    ):
+        return ns, pr, rw  # already absorbing with zero reward: nothing to copy
+    ns, pr, rw = ns.copy(), pr.copy(), rw.copy()
     ns[idx] = idx[:, None, None]
     pr[idx] = 0.0
     pr[idx, :, 0] = 1.0
