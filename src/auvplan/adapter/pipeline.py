@@ -217,10 +217,16 @@ _A = np.arange(N_ACTIONS)[None, :]
 _DELTA, _NEW_H = action_effect(_A, _H)  # (H, A, 3), (H, A)
 
 
+_MOVE_LOOKUP = np.full(27, NO_MOVE, dtype=np.int64)
+_MOVE_LOOKUP[(UNIT_MOVES[:, 0] + 1) * 9 + (UNIT_MOVES[:, 1] + 1) * 3 + UNIT_MOVES[:, 2] + 1] = (
+    np.arange(len(UNIT_MOVES))
+)
+
+
 def _move_id(delta: NDArray[np.int64]) -> NDArray[np.int64]:
-    """Index into UNIT_MOVES of each displacement (..., 3)."""
-    eq = np.all(delta[..., None, :] == UNIT_MOVES, axis=-1)
-    return np.argmax(eq, axis=-1)
+    """Index into UNIT_MOVES of each displacement (..., 3) with components in -1..1."""
+    d = np.asarray(delta, dtype=np.int64)
+    return _MOVE_LOOKUP[(d[..., 0] + 1) * 9 + (d[..., 1] + 1) * 3 + d[..., 2] + 1]
 
 
 _MOVE_ID = _move_id(_DELTA)  # (H, A)

@@ -164,7 +164,11 @@ class WorldModel:
             cells = sorted(cur.cells)
             idx = self.grid.cell_index(np.array(cells))
             direction[idx] = cur.direction
-            strength[idx] = [max(cur.strength_at(c), 0.05) for c in cells]
+            default = cur.strength  # for believed cells not visited yet
+            measured = [
+                cur.pushes.get(c, 0) / cur.visits[c] if c in cur.visits else default for c in cells
+            ]
+            strength[idx] = np.maximum(measured, 0.05)
         return direction, strength
 
     def near_blocked(self, cell: Cell, radius: int) -> bool:
