@@ -459,3 +459,15 @@ def test_train_sb3_example_without_sb3(
     example = load_example("train_sb3")
     assert example.main([]) == 1
     assert "pip install 'auvplan[sb3]'" in capsys.readouterr().err
+
+
+def test_importing_auvplan_registers_the_environments() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium, auvplan; "
+        "assert 'auvplan/PipelineTracking-v0' in gymnasium.registry; "
+        "assert 'auvplan/WhaleTracking-v0' in gymnasium.registry"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

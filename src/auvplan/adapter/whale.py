@@ -89,6 +89,33 @@ def _in_view(
     return (dist <= camera.range_cells) & inside
 
 
+def whale_reward(
+    rel: NDArray[np.int64],
+    heading: NDArray[np.int64] | int,
+    camera: Camera,
+    rewards: WhaleRewardSpec,
+) -> NDArray[np.float64]:
+    """The reward of arriving at offset `rel` (vehicle - whale, (..., 3)) with `heading`,
+    energy excluded (the rule of the module docstring)."""
+    rel = np.asarray(rel, dtype=np.int64)
+    d = np.abs(rel).max(-1)
+    lo, hi = rewards.band
+    view = _in_view(camera, rel, np.broadcast_to(np.asarray(heading), d.shape))
+    return np.where(
+        d == 0,
+        rewards.collision,
+        np.where(
+            d < lo,
+            rewards.too_close,
+            np.where(
+                d <= hi,
+                np.where(view, rewards.standoff, rewards.out_of_view),
+                rewards.far * (d - hi),
+            ),
+        ),
+    )
+
+
 def build_whale_mdp(
     window: int,
     direction: Cell,
@@ -119,22 +146,7 @@ def build_whale_mdp(
 
     idx = (((succ[..., 0] + W) * n + (succ[..., 1] + W)) * n + (succ[..., 2] + W)) * N_HEADINGS
     next_state = (idx + succ_h).reshape(-1, N_ACTIONS, 2)
-    d = np.abs(succ).max(-1)
-    lo, hi = rewards.band
-    view = _in_view(camera, succ, succ_h)
-    r = np.where(
-        d == 0,
-        rewards.collision,
-        np.where(
-            d < lo,
-            rewards.too_close,
-            np.where(
-                d <= hi,
-                np.where(view, rewards.standoff, rewards.out_of_view),
-                rewards.far * (d - hi),
-            ),
-        ),
-    )
+    r = whale_reward(succ, succ_h, camera, rewards)
     step_e = energy.step_energy(a_idx, h_idx)  # (H, A)
     reward = (prob * r).sum(-1) - rewards.energy_per_wh * step_e[None]
     mdp = TabularMDP(

@@ -98,14 +98,11 @@ from auvplan.adapter.pipeline import (
     transition_reward,
 )
 from auvplan.mdp import TabularMDP
-from auvplan.mission.mission import Mission, current_from_spec, load_mission
+from auvplan.mission.events import apply_event, due_events
+from auvplan.mission.mission import Mission, load_mission
 from auvplan.mission.schema import (
-    BatteryDrops,
-    CurrentAppears,
     MissionError,
-    ObstacleAppears,
     PipelineMission,
-    SensorFails,
     parse_mission,
 )
 from auvplan.vehicle import Mode, VehicleState
@@ -118,7 +115,6 @@ from auvplan.world.grid import (
     heading_index,
 )
 from auvplan.world.model import BelievedCurrent, WorldModel
-from auvplan.world.objects import Obstacle
 from auvplan.world.truth import MoveOutcome, WorldTruth
 
 __all__ = ["MissionEnv", "PipelineTrackingEnv", "build_mission"]
@@ -323,33 +319,12 @@ class MissionEnv(gym.Env[Any, np.int64]):
 
     def _fire_events(self) -> list[str]:
         """The mission's scripted events due now (at_step == t, or on entering a box)."""
-        out: list[str] = []
-        v = self.vehicle
-        for i, ev in enumerate(self.mission.spec.events):
-            if i in self.fired:
-                continue
-            if ev.at_step is not None and ev.at_step != self.t:
-                continue
-            box = ev.on_enter
-            if box is not None and not all(box.lo[a] <= v.cell[a] <= box.hi[a] for a in range(3)):
-                continue
+        events = self.mission.spec.events
+        due = due_events(events, self.fired, self.t, self.vehicle.cell)
+        for i in due:
             self.fired.add(i)
-            if isinstance(ev, CurrentAppears):
-                self.truth.add_current(current_from_spec(ev.current))
-            elif isinstance(ev, ObstacleAppears):
-                ob = Obstacle(ev.obstacle.lo, ev.obstacle.hi)
-                self.truth.blocked.update(c for c in ob.cells if c != v.cell)
-                self.truth.obstacles.append(ob)
-            elif isinstance(ev, SensorFails):
-                cap = {"camera_fails": "camera", "sonar_fails": "imaging_sonar"}.get(
-                    ev.kind, ev.capability
-                )
-                if cap is not None:
-                    v.capabilities[cap] = False
-            elif isinstance(ev, BatteryDrops):
-                v.battery_wh = min(v.battery_wh, ev.to_wh)
-            out.append(ev.kind)
-        return out
+            apply_event(events[i], self.truth, self.vehicle)
+        return [events[i].kind for i in due]
 
     def _check_action(self, action: Any) -> int:
         if not self.action_space.contains(action):

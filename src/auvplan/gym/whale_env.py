@@ -84,7 +84,13 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from auvplan.adapter.whale import WhaleMDP, WhaleRewardSpec, build_whale_mdp, dominant_direction
+from auvplan.adapter.whale import (
+    WhaleMDP,
+    WhaleRewardSpec,
+    build_whale_mdp,
+    dominant_direction,
+    whale_reward,
+)
 from auvplan.gym.pipeline_env import (
     AREA,
     COMMON_FIELDS,
@@ -185,17 +191,9 @@ class WhaleTrackingEnv(MissionEnv):
             r.energy_per_wh,
             spec.standoff,
         )
-        # the reward rule r(offset', heading'), read off the whale MDP of a still whale: there
-        # hover from (offset, h) leads to (offset, h) itself, so R(s, hover) = r(s) - energy
-        still = self.whale_mdp((0, 0, 0), 0.0)
-        hover = int(SimpleAction.HOVER)
-        e_hover = np.broadcast_to(self.energy.step_energy(hover, 0), (N_HEADINGS,))
-        n = still.mdp.n_states
-        self._state_reward = still.mdp.reward[:, hover] + r.energy_per_wh * np.tile(
-            e_hover, n // N_HEADINGS
-        )
+        still = self.whale_mdp((0, 0, 0), 0.0)  # its encoding of (offset, heading)
         self._encoder = still
-        self.n_relative = n
+        n = self.n_relative = still.mdp.n_states
         self.whale_seen = False
         self.vetoed = False
         self.observation_space: spaces.Space[Any]
@@ -265,7 +263,8 @@ class WhaleTrackingEnv(MissionEnv):
 
     def state_reward(self, offset: Cell, heading: int) -> float:
         """The whale MDP's reward rule for reaching (offset, heading), energy aside."""
-        return float(self._state_reward[self._encoder.encode(offset, heading)])
+        rel = np.clip(np.asarray(offset, dtype=np.int64), -self.window, self.window)
+        return float(whale_reward(rel, heading, self.camera, self.rewards))
 
     @property
     def whale_cell(self) -> Cell:

@@ -13,13 +13,12 @@ import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter
 from auvplan.executive import Decision, Executive
-from auvplan.mission.mission import Mission, current_from_spec
-from auvplan.mission.schema import BatteryDrops, CurrentAppears, ObstacleAppears, SensorFails
+from auvplan.mission.events import apply_event, due_events
+from auvplan.mission.mission import Mission
 from auvplan.sim.log import EventRecord, RunLog, SceneInfo, StepRecord
 from auvplan.vehicle import Mode, VehicleState
 from auvplan.world.grid import ACTION_NAMES, Cell, chebyshev
 from auvplan.world.model import WorldModel
-from auvplan.world.objects import Obstacle
 from auvplan.world.truth import WorldTruth
 
 
@@ -145,44 +144,11 @@ class Simulation:
 
     # ------------------------------------------------------------------ events
     def _fire_events(self, step: int) -> None:
-        for i, ev in enumerate(self.mission.spec.events):
-            if i in self.fired:
-                continue
-            if ev.at_step is not None and ev.at_step != step:
-                continue
-            if ev.on_enter is not None and not _inside(
-                self.vehicle.cell, ev.on_enter.lo, ev.on_enter.hi
-            ):
-                continue
+        events = self.mission.spec.events
+        for i in due_events(events, self.fired, step, self.vehicle.cell):
             self.fired.add(i)
-            self.log.events.append(EventRecord(step, ev.kind, self._apply(ev)))
-
-    def _apply(self, ev: object) -> str:
-        v = self.vehicle
-        if isinstance(ev, CurrentAppears):
-            cur = current_from_spec(ev.current)
-            self.truth.add_current(cur)
-            return (
-                f"{cur.name} {list(cur.lo)}..{list(cur.hi)} towards {ev.current.direction}, "
-                f"strength {cur.strength}"
-            )
-        if isinstance(ev, ObstacleAppears):
-            ob = Obstacle(ev.obstacle.lo, ev.obstacle.hi)
-            cells = [c for c in ob.cells if c != v.cell]
-            self.truth.blocked.update(cells)
-            self.truth.obstacles.append(ob)
-            return f"obstacle {list(ob.lo)}..{list(ob.hi)}"
-        if isinstance(ev, SensorFails):
-            cap = {"camera_fails": "camera", "sonar_fails": "imaging_sonar"}.get(
-                ev.kind, ev.capability
-            )
-            assert cap is not None
-            v.capabilities[cap] = False
-            return f"{cap} failed"
-        if isinstance(ev, BatteryDrops):
-            v.battery_wh = min(v.battery_wh, ev.to_wh)
-            return f"battery dropped to {ev.to_wh} Wh"
-        raise TypeError(f"unknown event {ev!r}")
+            detail = apply_event(events[i], self.truth, self.vehicle)
+            self.log.events.append(EventRecord(step, events[i].kind, detail))
 
     # ------------------------------------------------------------------ results
     def _finish(self, step: int) -> None:
