@@ -243,3 +243,138 @@ def test_demo_out_is_a_file_is_a_user_error(tmp_path: Path) -> None:
     result = runner.invoke(app, ["demo", "--out", str(afile), "--quiet"])
     assert result.exit_code == 2
     assert "not a directory" in result.stderr
+
+
+# ---------------------------------------------------------------------- run --html
+def test_run_html_writes_the_report(tmp_path: Path) -> None:
+    path = write_yaml(tmp_path / "tiny.yaml", TINY_PIPELINE)
+    page = tmp_path / "report.html"
+    result = runner.invoke(app, ["run", str(path), "--html", str(page), "--json"])
+    assert result.exit_code in (0, 1)
+    data = json.loads(result.stdout)  # still exactly one JSON object on stdout
+    assert result.stdout.strip().count("\n") == 0
+    assert data["scenario"] == "tiny-pipeline"
+    doc = page.read_text(encoding="utf-8")
+    assert doc.startswith("<!DOCTYPE html>") and "tiny-pipeline" in doc
+    assert "Plotly.newPlot(" in doc
+    assert f"wrote {page}" in result.stderr
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp files
+
+
+def test_run_html_with_out_and_summary(tmp_path: Path) -> None:
+    path = write_yaml(tmp_path / "tiny.yaml", TINY_PIPELINE)
+    out = tmp_path / "results"
+    page = tmp_path / "tiny.html"
+    result = runner.invoke(app, ["run", str(path), "--out", str(out), "--html", str(page)])
+    assert result.exit_code in (0, 1)
+    assert page.is_file() and (out / "tiny-pipeline.png").is_file()
+    assert "wrote" in result.stdout and "tiny.html" in result.stdout
+
+
+@pytest.mark.parametrize("kind", ["missing-directory", "a-directory", "parent-is-a-file"])
+def test_run_html_bad_target_is_a_user_error(tmp_path: Path, kind: str) -> None:
+    path = write_yaml(tmp_path / "tiny.yaml", TINY_PIPELINE)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    target, message = {
+        "missing-directory": (tmp_path / "nowhere" / "r.html", "does not exist"),
+        "a-directory": (tmp_path, "is a directory"),
+        "parent-is-a-file": (afile / "r.html", "not a directory"),
+    }[kind]
+    result = runner.invoke(app, ["run", str(path), "--html", str(target), "--json"])
+    assert result.exit_code == 2
+    assert "--html" in result.stderr and message in result.stderr
+    assert "Traceback" not in result.output
+    assert result.stdout == ""  # checked before the run
+    assert afile.read_text() == "x"
+    assert not (tmp_path / "nowhere").exists()
+
+
+# ---------------------------------------------------------------------- progress
+LEARNING_PIPELINE: dict[str, Any] = {
+    **TINY_PIPELINE,
+    "name": "tiny-learning",
+    "adapter": {"algorithm": "q_learning", "learning_steps": 1_000_000},
+}
+
+
+@pytest.mark.parametrize("quiet", [False, True], ids=["shown", "quiet"])
+def test_run_learning_progress_keeps_json_one_object(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, quiet: bool
+) -> None:
+    """With a terminal (faked) the learner's progress bar runs, on stderr: stdout stays
+    exactly one JSON object; --quiet turns the bar off; the adapter is left as it was."""
+    import contextlib
+
+    import auvplan.cli as cli_mod
+    import auvplan.progress as progress_mod
+    from auvplan.adapter import adapter as adapter_mod
+
+    original = adapter_mod.q_learning
+    entered: list[bool] = []
+    real = progress_mod.learning_progress
+
+    @contextlib.contextmanager
+    def spy(console: Any, *args: Any, **kwargs: Any) -> Any:
+        assert console.stderr  # never on stdout with --json
+        with real(console, *args, **kwargs):
+            entered.append(adapter_mod.q_learning is not original)
+            yield
+
+    monkeypatch.setattr(cli_mod, "_isatty", lambda stream: True)
+    monkeypatch.setattr(progress_mod, "learning_progress", spy)
+    path = write_yaml(tmp_path / "learn.yaml", LEARNING_PIPELINE)
+    args = ["run", str(path), "--json"] + (["--quiet"] if quiet else [])
+    result = runner.invoke(app, args)
+    assert result.exit_code in (0, 1), result.output
+    data = json.loads(result.stdout)
+    assert result.stdout.strip().count("\n") == 0
+    assert data["replans"][0]["algorithm"] == "q_learning"
+    assert entered == ([] if quiet else [True])
+    assert adapter_mod.q_learning is original
+
+
+def test_no_learning_progress_without_a_terminal_or_a_learner(tmp_path: Path) -> None:
+    from auvplan.progress import wants_learning_progress
+
+    assert wants_learning_progress("q_learning", 2_000_000)
+    assert wants_learning_progress("dyna_q", 1_000_000)
+    assert not wants_learning_progress("q_learning", 10_000)
+    assert not wants_learning_progress("value_iteration", 10**9)
+    # CliRunner's stdout is no terminal: no bar, nothing but the summary
+    path = write_yaml(tmp_path / "learn.yaml", LEARNING_PIPELINE)
+    result = runner.invoke(app, ["run", str(path)])
+    assert result.exit_code in (0, 1)
+    assert "adapter call 1" not in result.output
+    assert "\x1b[" not in result.stdout
+
+
+def test_learning_progress_bar_does_not_change_the_result() -> None:
+    import io
+
+    import numpy as np
+    from rich.console import Console
+
+    from auvplan.adapter import adapter as adapter_mod
+    from auvplan.mission.schema import AdapterSpec
+    from auvplan.progress import learning_progress
+    from conftest import random_mdp
+
+    mdp = random_mdp(3, 30, 4, n_successors=3, n_terminal=2)
+    spec = AdapterSpec(algorithm="q_learning", learning_steps=200_000)
+    plain = adapter_mod.solve(mdp, spec, 5, 11)
+    buf = io.StringIO()
+    console = Console(file=buf, force_terminal=True, width=100)
+    original = adapter_mod.q_learning
+    with learning_progress(console, min_steps=100_000):
+        assert adapter_mod.q_learning is not original
+        barred = adapter_mod.solve(mdp, spec, 5, 11)
+        small = adapter_mod.solve(mdp, spec.model_copy(update={"learning_steps": 10}), 5, 11)
+    assert adapter_mod.q_learning is original
+    np.testing.assert_array_equal(plain.policy, barred.policy)
+    assert plain.V is not None and barred.V is not None
+    np.testing.assert_array_equal(plain.V, barred.V)
+    assert small.iterations == 10
+    text = buf.getvalue()
+    assert "q_learning, adapter call 1" in text
+    assert "adapter call 2" not in text  # a short run gets no bar

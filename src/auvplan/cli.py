@@ -28,6 +28,7 @@ from auvplan.errors import AuvplanError
 if TYPE_CHECKING:  # pragma: no cover
     from rich.console import Console
 
+    from auvplan.mission.mission import Mission
     from auvplan.sim.log import RunLog
 
 app = typer.Typer(
@@ -141,6 +142,14 @@ def run(
             help="Write <scenario>.png (the state evolution) and <scenario>.json there.",
         ),
     ] = None,
+    html_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--html",
+            metavar="FILE",
+            help="Write the interactive report (one self-contained HTML page) to FILE.",
+        ),
+    ] = None,
     json_output: Annotated[
         bool, typer.Option("--json", help="Print the run log as one JSON object, nothing else.")
     ] = False,
@@ -157,14 +166,19 @@ def run(
 
         if out is not None:
             _prepare_out(out)
+        if html_file is not None:
+            _check_html_target(html_file)
         spec = load_mission(mission)
         from auvplan.sim.runner import run_mission
 
-        log = run_mission(spec, replan=False if no_replan else None, seed=seed)
+        with _run_progress(spec, quiet=quiet, json_output=json_output):
+            log = run_mission(spec, replan=False if no_replan else None, seed=seed)
         data = log.to_dict()
         written: list[Path] = []
         if out is not None:
             written = _write_run(log, data, out)
+        if html_file is not None:
+            written.append(_write_html(log, html_file))
     if json_output:
         sys.stdout.write(json.dumps(data) + "\n")
         sys.stdout.flush()
@@ -185,6 +199,55 @@ def _write_run(log: RunLog, data: dict[str, Any], out: Path) -> list[Path]:
     js = out / f"{stem}.json"
     atomic_write_text(js, json.dumps(data, indent=2) + "\n")
     return [png, js]
+
+
+def _check_html_target(path: Path) -> None:
+    """--html FILE: FILE must not be a directory, and its directory must exist (checked
+    before the run, so a long run does not end in a write error)."""
+    if path.is_dir():
+        raise AuvplanError(f"--html: '{path}' is a directory; give the path of a file")
+    parent = path.parent
+    if not parent.exists():
+        raise AuvplanError(f"--html: directory '{parent}' does not exist")
+    if not parent.is_dir():
+        raise AuvplanError(f"--html: '{parent}' is not a directory")
+
+
+def _write_html(log: RunLog, path: Path) -> Path:
+    from auvplan.report.html import write_html
+
+    try:
+        return write_html(log, path)
+    except OSError as exc:
+        raise AuvplanError(f"--html: cannot write '{path}' ({exc.strerror or exc})") from None
+
+
+def _isatty(stream: Any) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # no such method, or a closed stream
+        return False
+
+
+@contextlib.contextmanager
+def _run_progress(spec: Mission, quiet: bool, json_output: bool) -> Iterator[None]:
+    """A progress bar while the adapter trains a learner for many steps: only on a
+    terminal, never with --quiet; with --json on stderr, so stdout stays one JSON object."""
+    from auvplan.progress import learning_progress, wants_learning_progress
+
+    adapter = spec.spec.adapter
+    stream = sys.stderr if json_output else sys.stdout
+    show = (
+        not quiet
+        and _isatty(sys.stdout)
+        and _isatty(stream)
+        and wants_learning_progress(adapter.algorithm, adapter.learning_steps)
+    )
+    if not show:
+        yield
+        return
+    with learning_progress(_console(stderr=json_output)):
+        yield
 
 
 _OUTCOME_STYLE = {"completed": "bold green", "aborted": "bold yellow", "failed": "bold red"}
@@ -277,7 +340,8 @@ def demo(
         int, typer.Option("--jobs", "-j", min=1, help="Worker processes for the runs.")
     ] = 1,
 ) -> None:
-    """Run the thesis experiments (chapter 5): figures 5.1-5.5, summary.json, summary.md.
+    """Run the thesis experiments (chapter 5): figures 5.1-5.5, one interactive HTML report
+    per run, summary.json, summary.md.
 
     Exit code: 0 every run matched the thesis, 1 some did not, 2 user error.
     """

@@ -1,7 +1,9 @@
 """The thesis experiments (chapter 5) as one call: `auvplan demo`.
 
 Runs every bundled scenario (and pipeline-current a second time without the replanner),
-draws figures 5.1-5.5 and one figure for each other scenario, optionally runs the whale
+draws figures 5.1-5.5 and one figure for each other scenario, writes one interactive HTML
+report per run (:data:`EXPERIMENTS`; ``<key>.html``, see :func:`report_name`), optionally
+runs the whale
 scenarios over several seeds for per-level statistics, and writes summary.json and
 summary.md. What the thesis leads one to expect of each run is in :data:`EXPECTED`, and only
 there.
@@ -10,6 +12,7 @@ there.
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -28,6 +31,7 @@ __all__ = [
     "Expectation",
     "Experiment",
     "count_runs",
+    "report_name",
     "run_demo",
 ]
 
@@ -175,6 +179,13 @@ def count_runs(seeds: int) -> int:
     return len(EXPERIMENTS) + (len(WHALE_SCENARIOS) * (seeds - 1) if seeds > 1 else 0)
 
 
+def report_name(key: str) -> str:
+    """The file of an experiment's HTML report: "pipeline-current --no-replan" ->
+    "pipeline-current-no-replan.html"."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "-", key.replace(" --", "-")).strip("-._")
+    return f"{stem or 'run'}.html"
+
+
 def _check_out(out: Path) -> None:
     if out.exists() and not out.is_dir():
         raise AuvplanError(f"--out: '{out}' exists and is not a directory")
@@ -227,6 +238,7 @@ def run_demo(
             expected=EXPECTED[e.key].values if e.key in EXPECTED else {},
             thesis=EXPECTED[e.key].text if e.key in EXPECTED else "",
             figure=figure_of.get(e.key),
+            html=report_name(e.key),
         )
         for e in EXPERIMENTS
     ]
@@ -240,6 +252,7 @@ def run_demo(
 
     demo = DemoResult(target, results, stats)
     demo.files += _write_figures(target, logs)
+    demo.files += _write_reports(target, logs)
     demo.files.append(write_summary_json(results, target / "summary.json", stats))
     demo.files.append(write_summary_md(results, target / "summary.md", stats))
     return demo
@@ -291,3 +304,15 @@ def _write_figures(out: Path, logs: dict[str, RunLog]) -> list[Path]:
     for name, key in ENERGY_FIGURES:
         files.append(plot_energy(logs[key], out / name))
     return files
+
+
+def _write_reports(out: Path, logs: dict[str, RunLog]) -> list[Path]:
+    """One interactive HTML report per experiment, titled like its figure where it has a
+    figure of its own."""
+    from auvplan.report.html import write_html
+
+    titles = {keys[0]: names[0] for _, keys, names in FIGURES if len(keys) == 1}
+    return [
+        write_html(logs[e.key], out / report_name(e.key), title=titles.get(e.key))
+        for e in EXPERIMENTS
+    ]

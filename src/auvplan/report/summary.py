@@ -40,7 +40,8 @@ class ScenarioResult:
 
     `key` names the experiment ("pipeline-current", "pipeline-current --no-replan");
     `expected` maps keys of ``log.to_dict()`` to required values (empty: no expectation);
-    `thesis` says the expected behaviour in words; `figure` is the file it is drawn in.
+    `thesis` says the expected behaviour in words; `figure` is the file it is drawn in;
+    `html` the file of its interactive report (:mod:`auvplan.report.html`).
     """
 
     key: str
@@ -48,6 +49,7 @@ class ScenarioResult:
     expected: Mapping[str, Any] = field(default_factory=dict)
     thesis: str = ""
     figure: str | None = None
+    html: str | None = None
 
     @property
     def matched(self) -> bool | None:
@@ -92,6 +94,7 @@ def summary_row(result: ScenarioResult) -> dict[str, Any]:
         "expected_values": dict(result.expected),
         "matched": result.matched,
         "figure": result.figure,
+        "html": result.html,
     }
 
 
@@ -239,6 +242,17 @@ def summary_markdown(
     if figures:
         lines += ["## Figures", ""]
         lines += [f"- {key}: [{fig}]({fig})" for key, fig in figures]
+        lines.append("")
+    reports = [(r["scenario"], r["html"]) for r in rows if r.get("html")]
+    if reports:
+        lines += [
+            "## Interactive reports",
+            "",
+            "One self-contained HTML page per run (open it in a browser, no network needed): "
+            "a rotatable 3D view, the timeline of events and replans, the battery, the tables.",
+            "",
+        ]
+        lines += [f"- {key}: [{page}]({page})" for key, page in reports]
         lines.append("")
     if whale_stats:
         stats = [
