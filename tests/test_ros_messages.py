@@ -1,0 +1,448 @@
+"""The ROS node's JSON payloads and its core logic, without ROS (auvplan.ros.messages and
+auvplan.ros.node.AdapterCore); the node over a real roscore is tests/test_ros.py."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from auvplan.errors import AuvplanError
+from auvplan.mission.mission import load_mission
+from auvplan.mission.primitives import Plan, PlannedStep, Primitive
+from auvplan.ros.messages import (
+    DriftPerception,
+    FaultUpdate,
+    MessageError,
+    ObstaclePerception,
+    PlanMessage,
+    StatusMessage,
+    WhalePerception,
+    emergency_message,
+    fault_to_json,
+    heading_from_yaw,
+    next_primitive_message,
+    parse_fault,
+    parse_perception,
+    perception_to_json,
+    plan_message,
+    pose_to_state,
+    yaw_of_heading,
+)
+from auvplan.ros.node import AdapterCore, NodeConfig
+from auvplan.world.grid import Grid
+
+GRID = Grid(30, 30, 30)
+CAPS = ("camera", "imaging_sonar", "imu", "pressure_sensor", "thrusters")
+
+
+# ---------------------------------------------------------------------- round trips
+@pytest.mark.parametrize(
+    "p",
+    [
+        ObstaclePerception(((19, 11, 26), (19, 12, 26))),
+        DriftPerception((10, 5, 27), (9, 5, 27), (-1, 0, 0)),
+        DriftPerception((10, 5, 27), (11, 5, 27), None),
+        WhalePerception((12, 12, 10), 20),
+        WhalePerception((12, 12, 10)),
+    ],
+)
+def test_perception_round_trip(p: object) -> None:
+    assert parse_perception(perception_to_json(p), GRID) == p  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    "f",
+    [
+        FaultUpdate((("camera", False),)),
+        FaultUpdate((("imaging_sonar", True),)),
+        FaultUpdate(battery_wh=120.0),
+        FaultUpdate((("camera", False),), 80.5),
+    ],
+)
+def test_fault_round_trip(f: FaultUpdate) -> None:
+    assert parse_fault(fault_to_json(f), CAPS) == f
+
+
+def test_brief_examples_parse() -> None:
+    obstacle = parse_perception('{"type": "obstacle", "cells": [[19,11,26],[19,11,26]]}', GRID)
+    assert obstacle == ObstaclePerception(((19, 11, 26),))  # duplicates dropped
+    drift = parse_perception(
+        '{"type": "drift", "origin": [10,5,27], "cell": [10,5,27], "direction": [-1,0,0]}', GRID
+    )
+    assert drift == DriftPerception((10, 5, 27), (10, 5, 27), (-1, 0, 0))
+    assert parse_fault('{"capability": "camera", "ok": false}', CAPS).capabilities == (
+        ("camera", False),
+    )
+    assert parse_fault('{"battery_wh": 120}', CAPS).battery_wh == 120.0
+
+
+def _plan() -> Plan:
+    steps = [PlannedStep(0, (3, 2, 0), 1), PlannedStep(5, (3, 2, 1), 1)]
+    return Plan(
+        [
+            Primitive("goto", {"x": 3, "y": 2}, steps[:1]),
+            Primitive("trackPipeline", {"to": (8, 22, 27)}, steps[1:], "imaging_sonar"),
+            Primitive("surface"),
+        ],
+        source="adapter",
+    )
+
+
+def test_plan_message_round_trip_and_content() -> None:
+    msg = plan_message(_plan(), 3, "camera failed", 12, sensor="imaging_sonar", phase=1)
+    text = msg.to_json()
+    back = PlanMessage.from_json(text)
+    assert back == msg
+    data = json.loads(text)
+    assert data["primitives"] == [
+        "goto(x=3, y=2)",
+        "trackPipeline(to=(8, 22, 27), sensor=imaging_sonar)",
+        "surface()",
+    ]
+    track = data["primitives_detail"][1]
+    assert track["sensor"] == "imaging_sonar"
+    assert track["params"] == {"to": [8, 22, 27]}
+    assert "imaging_sonar" in track["needs"]
+    assert track["steps"] == [{"action": "down", "cell": [3, 2, 1], "heading": "E"}]
+    for key in ("seq", "cause", "step", "feasible", "reason", "seconds", "n_states", "algorithm"):
+        assert key in data
+    nxt = next_primitive_message(msg)
+    assert nxt["seq"] == 3 and nxt["name"] == "goto" and nxt["params"] == {"x": 3, "y": 2}
+
+
+def test_emergency_message() -> None:
+    msg = emergency_message(4, "imaging_sonar failed", 30, "no working means")
+    assert msg.feasible is False
+    assert msg.primitives == ["emergencySurface()"]
+    assert msg.reason == "no working means"
+    assert "emergencySurface()" in msg.summary() and "no working means" in msg.summary()
+    assert next_primitive_message(msg)["name"] == "emergencySurface"
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ('{"seq": 1}', "missing field 'cause'"),
+        (
+            '{"seq": "1", "cause": "", "step": 0, "primitives": [], '
+            '"primitives_detail": [], "feasible": true}',
+            "'seq' must be int",
+        ),
+        (
+            '{"seq": 1, "cause": "", "step": 0, "primitives": [1], '
+            '"primitives_detail": [], "feasible": true}',
+            "array of strings",
+        ),
+        ('{"seq": 1, "bogus": 2}', "unknown field(s) bogus"),
+        ("[1, 2]", "expected a JSON object, got an array"),
+    ],
+)
+def test_plan_from_json_rejects(text: str, words: str) -> None:
+    with pytest.raises(MessageError, match=_re(words)):
+        PlanMessage.from_json(text)
+
+
+def _re(words: str) -> str:
+    import re
+
+    return re.escape(words)
+
+
+# ---------------------------------------------------------------------- validation
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("not json", "perception: not JSON"),
+        ("", "perception: not JSON"),
+        ("[1, 2, 3]", "expected a JSON object, got an array"),
+        ('"obstacle"', "expected a JSON object, got a string"),
+        ("{}", "missing field 'type'"),
+        ('{"type": "kraken"}', "unknown type 'kraken'"),
+        ('{"type": 3}', "unknown type 3"),
+        ('{"type": "obstacle"}', "perception obstacle: missing field 'cells'"),
+        ('{"type": "obstacle", "cells": []}', "'cells' must be a non-empty array"),
+        ('{"type": "obstacle", "cells": [19, 11, 26]}', "cells[0]: expected a cell"),
+        ('{"type": "obstacle", "cells": [[19, 11]]}', "cells[0]: expected a cell"),
+        ('{"type": "obstacle", "cells": [[19, 11, 2.5]]}', "cells[0]: expected a cell"),
+        ('{"type": "obstacle", "cells": [[1, 1, true]]}', "cells[0]: expected a cell"),
+        (
+            '{"type": "obstacle", "cells": [[1,1,1], [30, 0, 0]]}',
+            "cells[1]: cell [30, 0, 0] is outside the world",
+        ),
+        ('{"type": "obstacle", "cells": [[-1, 0, 0]]}', "outside the world"),
+        ('{"type": "drift", "cell": [1,1,1], "direction": null}', "missing field 'origin'"),
+        ('{"type": "drift", "origin": [1,1,1], "direction": null}', "missing field 'cell'"),
+        ('{"type": "drift", "origin": [1,1,1], "cell": [1,1,1]}', "missing field 'direction'"),
+        (
+            '{"type": "drift", "origin": [1,1,1], "cell": [1,1,1], "direction": [1,1,0]}',
+            "not a unit axis vector",
+        ),
+        (
+            '{"type": "drift", "origin": [1,1,1], "cell": [1,1,1], "direction": "west"}',
+            "direction: expected a cell",
+        ),
+        ('{"type": "whale"}', "perception whale: missing field 'cell'"),
+        ('{"type": "whale", "cell": [1,1,1], "step": -1}', "'step' must be an integer >= 0"),
+        ('{"type": "whale", "cell": [1,1,1], "step": "20"}', "'step' must be an integer >= 0"),
+        ('{"type": "whale", "cell": [1,1,99]}', "outside the world"),
+    ],
+)
+def test_perception_rejects(text: str, words: str) -> None:
+    with pytest.raises(MessageError, match=_re(words)):
+        parse_perception(text, GRID)
+
+
+def test_perception_without_grid_skips_bounds() -> None:
+    assert parse_perception('{"type": "whale", "cell": [99, 0, 0]}') == WhalePerception((99, 0, 0))
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("{{", "faults: not JSON"),
+        ("42", "expected a JSON object, got a number"),
+        ("null", "expected a JSON object, got null"),
+        ("{}", 'expected {"capability": NAME'),
+        ('{"battery": 1}', 'expected {"capability": NAME'),
+        ('{"capability": "camera"}', "missing field 'ok'"),
+        ('{"ok": false}', "missing field 'capability'"),
+        ('{"capability": "camera", "ok": "no"}', "'ok' must be true or false"),
+        ('{"capability": "camera", "ok": 0}', "'ok' must be true or false"),
+        ('{"capability": 7, "ok": false}', "'capability' must be a non-empty string"),
+        ('{"capability": "warp_drive", "ok": false}', "unknown capability 'warp_drive'"),
+        ('{"battery_wh": -5}', "'battery_wh' must be a number >= 0"),
+        ('{"battery_wh": "full"}', "'battery_wh' must be a number >= 0"),
+        ('{"battery_wh": true}', "'battery_wh' must be a number >= 0"),
+        ('{"battery_wh": NaN}', "'battery_wh' must be a number >= 0"),
+        ('{"battery_wh": Infinity}', "'battery_wh' must be a number >= 0"),
+    ],
+)
+def test_fault_rejects(text: str, words: str) -> None:
+    with pytest.raises(MessageError, match=_re(words)):
+        parse_fault(text, CAPS)
+
+
+def test_message_error_is_a_user_error() -> None:
+    assert issubclass(MessageError, AuvplanError)
+
+
+# ---------------------------------------------------------------------- pose
+@pytest.mark.parametrize(
+    ("yaw", "heading"),
+    [
+        (0.0, 1),
+        (math.pi / 2, 0),
+        (math.pi, 3),
+        (-math.pi, 3),
+        (-math.pi / 2, 2),
+        (0.7, 1),
+        (0.8, 0),
+        (2 * math.pi, 1),
+        (-0.1, 1),
+    ],
+)
+def test_heading_from_yaw(yaw: float, heading: int) -> None:
+    assert heading_from_yaw(yaw) == heading
+
+
+@pytest.mark.parametrize("heading", range(4))
+def test_yaw_of_heading_inverse(heading: int) -> None:
+    assert heading_from_yaw(yaw_of_heading(heading)) == heading
+
+
+def test_pose_to_state() -> None:
+    s = math.sqrt(0.5)
+    assert pose_to_state((5.2, 4.6, 27.4), (0, 0, s, s), GRID) == ((5, 5, 27), 0)
+    assert pose_to_state((1, 2, 3), (0, 0, 0, 1), GRID, "grid", "grid") == ((1, 2, 3), 1)
+    assert pose_to_state((1, 2, 3), (0, 0, 0, 1), GRID, "", "grid") == ((1, 2, 3), 1)
+
+
+@pytest.mark.parametrize(
+    ("position", "orientation", "frame", "words"),
+    [
+        ((30.0, 0, 0), (0, 0, 0, 1), "", "outside the world"),
+        ((0, -0.6, 0), (0, 0, 0, 1), "", "outside the world"),
+        ((math.nan, 0, 0), (0, 0, 0, 1), "", "position must be 3 finite numbers"),
+        ((0, 0, 0), (0, 0, 0, 0), "", "zero quaternion"),
+        ((0, 0, 0), (0, 0, math.inf, 1), "", "orientation must be 4 finite numbers"),
+        ((0, 0, 0), (0, 0, 0, 1), "map", "frame_id 'map' is not the node's frame 'grid'"),
+    ],
+)
+def test_pose_rejects(
+    position: tuple[float, ...], orientation: tuple[float, ...], frame: str, words: str
+) -> None:
+    with pytest.raises(MessageError, match=_re(words)):
+        pose_to_state(position, orientation, GRID, frame, "grid")
+
+
+# ---------------------------------------------------------------------- the core
+@pytest.fixture
+def core() -> AdapterCore:
+    return AdapterCore(
+        load_mission("pipeline-nominal"), NodeConfig("pipeline-nominal", latency_budget_s=30.0)
+    )
+
+
+def _replan(core: AdapterCore, cause: str) -> PlanMessage:
+    msg = core.replan(cause)
+    assert msg is not None
+    return msg
+
+
+def test_core_initial_plan_and_status(core: AdapterCore) -> None:
+    plans: list[PlanMessage] = []
+    statuses: list[StatusMessage] = []
+    core.on_plan, core.on_status = plans.append, statuses.append
+    msg = core.initial_plan()
+    assert msg.seq == 1 and msg.feasible and msg.cause == "initial plan"
+    assert msg.sensor == "camera" and msg.n_states > 0 and msg.algorithm == "value_iteration"
+    assert any(p.startswith("trackPipeline(") for p in msg.primitives)
+    assert plans == [msg]
+    status = StatusMessage.from_json(statuses[-1].to_json())
+    assert status.mode == "ready" and status.plan_seq == 1 and not status.emergency
+    assert status.last_replan is not None and status.last_replan["cause"] == "initial plan"
+
+
+def test_core_camera_then_sonar_loss(core: AdapterCore) -> None:
+    core.initial_plan()
+    assert core.apply_fault(FaultUpdate((("camera", False),))) == "camera failed"
+    assert core.apply_fault(FaultUpdate((("camera", False),))) is None  # no change
+    sonar = _replan(core, "camera failed")
+    assert sonar.feasible and sonar.sensor == "imaging_sonar"
+    track = next(d for d in sonar.primitives_detail if d["name"] == "trackPipeline")
+    assert track["sensor"] == "imaging_sonar"
+    core.apply_fault(FaultUpdate((("imaging_sonar", False),)))
+    final = _replan(core, "imaging_sonar failed")
+    assert not final.feasible and final.primitives == ["emergencySurface()"]
+    assert "camera" in final.reason and "imaging_sonar" in final.reason
+    assert core.status().mode == "emergency" and core.status().emergency
+    assert core.replan("replan requested") is None  # the emergency surface stands
+    assert core.seq == 3
+
+
+def test_core_lost_imu_fails_the_capability_check(core: AdapterCore) -> None:
+    core.initial_plan()
+    core.apply_fault(FaultUpdate((("imu", False),)))
+    msg = _replan(core, "imu failed")
+    assert not msg.feasible and "imu" in msg.reason
+
+
+def test_core_battery_too_low(core: AdapterCore) -> None:
+    core.initial_plan()
+    assert core.apply_fault(FaultUpdate(battery_wh=160.0)) == "battery at 160.0 Wh"
+    msg = _replan(core, "battery at 160.0 Wh")
+    assert not msg.feasible and "Wh" in msg.reason
+
+
+def test_core_obstacle_only_replans_when_on_path(core: AdapterCore) -> None:
+    first = core.initial_plan()
+    path = [tuple(s["cell"]) for d in first.primitives_detail for s in d["steps"]]
+    off_path = (29, 29, 29)
+    assert off_path not in path
+    assert core.apply_perception(ObstaclePerception((off_path,))) is None
+    assert off_path in core.model.blocked
+    blocked = path[len(path) // 2]
+    cause = core.apply_perception(ObstaclePerception((blocked,)))
+    assert cause is not None and "obstacle detected on the planned path" in cause
+    assert core.apply_perception(ObstaclePerception((blocked,))) is None  # already known
+    msg = _replan(core, cause)
+    assert msg.feasible
+    new_path = [tuple(s["cell"]) for d in msg.primitives_detail for s in d["steps"]]
+    assert blocked not in new_path
+
+
+def test_core_drift_replans_from_where_the_vehicle_is(core: AdapterCore) -> None:
+    core.initial_plan()
+    assert core.apply_perception(DriftPerception((4, 2, 0), (4, 2, 0), None)) is None
+    cause = core.apply_perception(DriftPerception((4, 2, 3), (3, 2, 3), (-1, 0, 0)))
+    assert cause is not None and "drift [-1, 0, 0]" in cause
+    assert core.vehicle.cell == (3, 2, 3)
+    assert core.model.currents and core.model.currents[0].direction == (-1, 0, 0)
+    msg = _replan(core, cause)
+    assert msg.feasible
+    first_step = msg.primitives_detail[0]["steps"][0]["cell"]
+    assert max(abs(a - b) for a, b in zip(first_step, (3, 2, 3), strict=True)) <= 1
+
+
+def test_core_pose_advances_phase_and_finishes(core: AdapterCore) -> None:
+    core.initial_plan()
+    assert core.apply_pose((5, 5, 27), 1) is True  # the pipeline's entrance
+    assert core.phase == 1 and core.step == 1
+    p = core.mission.pipeline
+    assert p is not None
+    core.phase = len(p.segments) + 1  # as if every leg were inspected
+    msg = _replan(core, "replan requested")
+    assert msg.feasible and msg.primitives == ["surface()"]
+    assert core.status().mode == "done"
+
+
+def test_core_algorithm_override() -> None:
+    from auvplan.ros.node import NodeConfig, configured_mission
+
+    m = configured_mission(NodeConfig("pipeline-nominal", algorithm="policy_iteration"))
+    assert m.spec.adapter.algorithm == "policy_iteration"
+    assert configured_mission(NodeConfig("pipeline-nominal")).spec.adapter.algorithm == (
+        "value_iteration"
+    )
+
+
+def test_core_whale_mission() -> None:
+    c = AdapterCore(load_mission("whale-p100"), NodeConfig("whale-p100"))
+    first = c.initial_plan()
+    assert first.feasible and "followTarget()" in first.primitives
+    cause = c.apply_perception(WhalePerception((12, 12, 10), 3))
+    assert cause is not None and "whale perceived" in cause
+    msg = _replan(c, cause)
+    assert msg.feasible and msg.n_states > 0  # the follow policy's model
+    assert c.apply_perception(WhalePerception((12, 12, 10), 4)) is None  # same course
+    assert c.apply_perception(WhalePerception((14, 12, 10), 6)) is not None  # now moving +x
+    c.apply_fault(FaultUpdate((("camera", False),)))
+    lost = _replan(c, "camera failed")
+    assert not lost.feasible and "camera" in lost.reason
+
+
+@pytest.mark.parametrize(
+    ("raw", "words"),
+    [
+        ({}, "no mission"),
+        ({"mission": ""}, "no mission"),
+        ({"mission": "x", "algorithm": "magic"}, "~algorithm: unknown algorithm 'magic'"),
+        ({"mission": "x", "latency_budget_s": 0}, "~latency_budget_s must be a number > 0"),
+        ({"mission": "x", "latency_budget_s": "fast"}, "~latency_budget_s must be"),
+        ({"mission": "x", "frame_id": 3}, "~frame_id must be a string"),
+        ({"mission": ["x"]}, "~mission must be"),
+    ],
+)
+def test_config_rejects(raw: dict[str, object], words: str) -> None:
+    from auvplan.ros.node import check_config
+
+    with pytest.raises(AuvplanError, match=_re(words)):
+        check_config(raw)
+
+
+def test_config_defaults() -> None:
+    from auvplan.ros.node import check_config
+
+    c = check_config({"mission": "pipeline-nominal", "latency_budget_s": 5})
+    assert (c.mission, c.algorithm, c.latency_budget_s, c.frame_id) == (
+        "pipeline-nominal",
+        None,
+        5.0,
+        "grid",
+    )
+
+
+def test_modules_import_without_rospy() -> None:
+    """auvplan.ros.messages, .node and .cli import no ROS module."""
+    code = (
+        "import sys; import auvplan.ros.messages, auvplan.ros.node, auvplan.ros.cli; "
+        "bad = [m for m in sys.modules if m.split('.')[0] in "
+        "('rospy', 'rosgraph', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'std_srvs')]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
