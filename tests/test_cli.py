@@ -303,23 +303,25 @@ def test_run_learning_progress_keeps_json_one_object(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, quiet: bool
 ) -> None:
     """With a terminal (faked) the learner's progress bar runs, on stderr: stdout stays
-    exactly one JSON object; --quiet turns the bar off; the adapter is left as it was."""
+    exactly one JSON object; --quiet turns the bar off."""
     import contextlib
 
     import auvplan.cli as cli_mod
     import auvplan.progress as progress_mod
-    from auvplan.adapter import adapter as adapter_mod
 
-    original = adapter_mod.q_learning
-    entered: list[bool] = []
+    reports: list[tuple[str, int]] = []
     real = progress_mod.learning_progress
 
     @contextlib.contextmanager
-    def spy(console: Any, *args: Any, **kwargs: Any) -> Any:
+    def spy(console: Any) -> Any:
         assert console.stderr  # never on stdout with --json
-        with real(console, *args, **kwargs):
-            entered.append(adapter_mod.q_learning is not original)
-            yield
+        with real(console) as factory:
+
+            def counted(label: str, total: int) -> Any:
+                reports.append((label, total))
+                return factory(label, total)
+
+            yield counted
 
     monkeypatch.setattr(cli_mod, "_isatty", lambda stream: True)
     monkeypatch.setattr(progress_mod, "learning_progress", spy)
@@ -330,8 +332,10 @@ def test_run_learning_progress_keeps_json_one_object(
     data = json.loads(result.stdout)
     assert result.stdout.strip().count("\n") == 0
     assert data["replans"][0]["algorithm"] == "q_learning"
-    assert entered == ([] if quiet else [True])
-    assert adapter_mod.q_learning is original
+    if quiet:
+        assert reports == []
+    else:
+        assert reports and reports[0] == ("q_learning, adapter call 1", 1_000_000)
 
 
 def test_no_learning_progress_without_a_terminal_or_a_learner(tmp_path: Path) -> None:
@@ -365,16 +369,14 @@ def test_learning_progress_bar_does_not_change_the_result() -> None:
     plain = adapter_mod.solve(mdp, spec, 5, 11)
     buf = io.StringIO()
     console = Console(file=buf, force_terminal=True, width=100)
-    original = adapter_mod.q_learning
-    with learning_progress(console, min_steps=100_000):
-        assert adapter_mod.q_learning is not original
-        barred = adapter_mod.solve(mdp, spec, 5, 11)
-        small = adapter_mod.solve(mdp, spec.model_copy(update={"learning_steps": 10}), 5, 11)
-    assert adapter_mod.q_learning is original
+    seen: list[int] = []
+    with learning_progress(console) as factory:
+        bar = factory("q_learning, adapter call 1", 200_000)
+        barred = adapter_mod.solve(mdp, spec, 5, 11, progress=lambda n: (seen.append(n), bar(n)))
     np.testing.assert_array_equal(plain.policy, barred.policy)
     assert plain.V is not None and barred.V is not None
     np.testing.assert_array_equal(plain.V, barred.V)
-    assert small.iterations == 10
+    assert seen and seen[-1] == 200_000
     text = buf.getvalue()
     assert "q_learning, adapter call 1" in text
-    assert "adapter call 2" not in text  # a short run gets no bar
+

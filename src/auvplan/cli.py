@@ -28,6 +28,7 @@ from auvplan.errors import AuvplanError
 if TYPE_CHECKING:  # pragma: no cover
     from rich.console import Console
 
+    from auvplan.adapter.adapter import ProgressFactory
     from auvplan.mission.mission import Mission
     from auvplan.sim.log import RunLog
 
@@ -171,8 +172,9 @@ def run(
         spec = load_mission(mission)
         from auvplan.sim.runner import run_mission
 
-        with _run_progress(spec, quiet=quiet, json_output=json_output):
-            log = run_mission(spec, replan=False if no_replan else None, seed=seed)
+        with _run_progress(spec, quiet=quiet, json_output=json_output) as learning:
+            replan = False if no_replan else None
+            log = run_mission(spec, replan=replan, seed=seed, learning_progress=learning)
         data = log.to_dict()
         written: list[Path] = []
         if out is not None:
@@ -230,7 +232,9 @@ def _isatty(stream: Any) -> bool:
 
 
 @contextlib.contextmanager
-def _run_progress(spec: Mission, quiet: bool, json_output: bool) -> Iterator[None]:
+def _run_progress(
+    spec: Mission, quiet: bool, json_output: bool
+) -> Iterator[ProgressFactory | None]:
     """A progress bar while the adapter trains a learner for many steps: only on a
     terminal, never with --quiet; with --json on stderr, so stdout stays one JSON object."""
     from auvplan.progress import learning_progress, wants_learning_progress
@@ -244,10 +248,10 @@ def _run_progress(spec: Mission, quiet: bool, json_output: bool) -> Iterator[Non
         and wants_learning_progress(adapter.algorithm, adapter.learning_steps)
     )
     if not show:
-        yield
+        yield None
         return
-    with learning_progress(_console(stderr=json_output)):
-        yield
+    with learning_progress(_console(stderr=json_output)) as factory:
+        yield factory
 
 
 _OUTCOME_STYLE = {"completed": "bold green", "aborted": "bold yellow", "failed": "bold red"}

@@ -1,28 +1,24 @@
 """Progress bars for long work on a terminal (rich), kept out of the computing code.
 
-`learning_progress` shows a bar while the mission adapter trains a model-free learner
-(Q-learning, Dyna-Q) with many learning steps: one bar per adapter call, over the learner's
-steps. The adapter itself takes no progress callback, so for the duration of the ``with``
-block the learner functions that :mod:`auvplan.adapter.adapter` calls are wrapped in ones
-that pass the learners' own ``progress`` argument (:mod:`auvplan.mdp.learners`: it does not
-change the results). Outside the block nothing is changed; if the adapter no longer calls
-the learners by those names, there is simply no bar.
+`learning_progress` is a context manager giving a progress factory for
+:func:`auvplan.sim.runner.run_mission`: the mission adapter asks it for one callback per
+learning run (Q-learning, Dyna-Q) and the learner reports its steps to it, which show as a
+rich progress bar that disappears at the end. The results do not depend on it.
 """
 
 from __future__ import annotations
 
 import contextlib
-import functools
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover
     from rich.console import Console
 
 __all__ = ["LEARNERS", "MIN_LEARNING_STEPS", "learning_progress", "wants_learning_progress"]
 
-#: The adapter's learning algorithms and the names under which the adapter calls them.
-LEARNERS: dict[str, str] = {"q_learning": "q_learning", "dyna_q": "dyna_q"}
+#: The adapter's learning algorithms.
+LEARNERS = ("q_learning", "dyna_q")
 
 #: A bar is shown for learning runs of at least this many steps per adapter call.
 MIN_LEARNING_STEPS = 1_000_000
@@ -34,9 +30,11 @@ def wants_learning_progress(algorithm: str, learning_steps: int) -> bool:
 
 
 @contextlib.contextmanager
-def learning_progress(console: Console, min_steps: int = MIN_LEARNING_STEPS) -> Iterator[None]:
-    """Show a rich progress bar on `console` for each learner run of `min_steps` or more
-    steps made by the mission adapter inside the block. The bar disappears at the end."""
+def learning_progress(
+    console: Console,
+) -> Iterator[Callable[[str, int], Callable[[int], None]]]:
+    """A rich progress display on `console`; yields the factory the adapter calls with a
+    label and a number of steps, getting the callback that advances that run's bar."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -45,13 +43,6 @@ def learning_progress(console: Console, min_steps: int = MIN_LEARNING_STEPS) -> 
         TimeElapsedColumn,
     )
 
-    from auvplan.adapter import adapter as adapter_mod
-
-    originals = {
-        name: getattr(adapter_mod, name)
-        for name in LEARNERS.values()
-        if callable(getattr(adapter_mod, name, None))
-    }
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -60,33 +51,16 @@ def learning_progress(console: Console, min_steps: int = MIN_LEARNING_STEPS) -> 
         console=console,
         transient=True,
     )
-    calls = 0
 
-    def wrap(name: str, learner: Callable[..., Any]) -> Callable[..., Any]:
-        @functools.wraps(learner)
-        def run(*args: Any, **kwargs: Any) -> Any:
-            nonlocal calls
-            n_steps = int(kwargs.get("n_steps") or 0)
-            if n_steps < min_steps or kwargs.get("progress") is not None:
-                return learner(*args, **kwargs)
-            calls += 1
-            task = progress.add_task(f"{name}, adapter call {calls}", total=n_steps)
+    def factory(label: str, total: int) -> Callable[[int], None]:
+        task = progress.add_task(label, total=total)
 
-            def report(done: int) -> None:
-                progress.update(task, completed=done)
-
-            try:
-                return learner(*args, progress=report, **kwargs)
-            finally:
+        def report(done: int) -> None:
+            progress.update(task, completed=done)
+            if done >= total:
                 progress.remove_task(task)
 
-        return run
+        return report
 
     with progress:
-        for name, learner in originals.items():
-            setattr(adapter_mod, name, wrap(name, learner))
-        try:
-            yield
-        finally:
-            for name, learner in originals.items():
-                setattr(adapter_mod, name, learner)
+        yield factory

@@ -8,6 +8,7 @@ seconds, states, algorithm, plan length) so the executive can log it.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,6 +33,7 @@ from auvplan.world.grid import SimpleAction
 from auvplan.world.model import WorldModel
 
 PIPELINE_SENSORS = ("camera", "imaging_sonar")
+LEARNERS = ("q_learning", "dyna_q")
 
 
 @dataclass
@@ -51,8 +53,20 @@ class ReplanResult:
     sensor: str | None = None
 
 
-def solve(mdp: TabularMDP, spec: Any, start: int, seed: int, V0: Any = None) -> Solution:
-    """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`)."""
+ProgressFactory = Callable[[str, int], Callable[[int], None]]
+"""Given a label and a number of learning steps, a callback told the steps done so far."""
+
+
+def solve(
+    mdp: TabularMDP,
+    spec: Any,
+    start: int,
+    seed: int,
+    V0: Any = None,
+    progress: Callable[[int], None] | None = None,
+) -> Solution:
+    """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`);
+    `progress` receives the steps done by a learner (planners ignore it)."""
     alg = spec.algorithm
     if alg in ("value_iteration", "gauss_seidel"):
         r = value_iteration(
@@ -79,6 +93,7 @@ def solve(mdp: TabularMDP, spec: Any, start: int, seed: int, V0: Any = None) -> 
         seed=seed,
         start=start,
         max_episode_steps=spec.max_plan_steps,
+        progress=progress,
         **kwargs,
     )
     return Solution(lr.policy, lr.V, lr.steps)
@@ -99,10 +114,13 @@ def warm_up(spec: Any) -> None:
 class MissionAdapter:
     """Replans a mission from the world model with the algorithm of the mission file."""
 
-    def __init__(self, mission: Mission, seed: int = 0) -> None:
+    def __init__(
+        self, mission: Mission, seed: int = 0, learning_progress: ProgressFactory | None = None
+    ) -> None:
         self.mission = mission
         self.spec = mission.spec.adapter
         self.seed = seed
+        self.learning_progress = learning_progress
         self._warm: NDArray[np.float64] | None = None
         self._warm_key: object = None
         self._cache: PipelineModelCache | None = None
@@ -135,7 +153,7 @@ class MissionAdapter:
         pm = cache.mdp(model, sensor, phase, vehicle.cell)
         s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
         warm = self._warm if self._warm_key == cache.key else None
-        sol = solve(pm.mdp, self.spec, s0, self.seed + self._calls, warm)
+        sol = solve(pm.mdp, self.spec, s0, self.seed + self._calls, warm, self._progress())
         self._calls += 1
         self._warm, self._warm_key = sol.V, cache.key
         steps = rollout(pm.mdp, sol.policy, s0, self.spec.max_plan_steps)
@@ -165,6 +183,12 @@ class MissionAdapter:
             sol.iterations,
         )
         return ReplanResult(plan, record, sensor=sensor.name)
+
+    def _progress(self) -> Callable[[int], None] | None:
+        if self.learning_progress is None or self.spec.algorithm not in LEARNERS:
+            return None
+        label = f"{self.spec.algorithm}, adapter call {self._calls + 1}"
+        return self.learning_progress(label, self.spec.learning_steps)
 
     def _pipeline_cache(self) -> PipelineModelCache:
         """The MDP kept between replans (patched where the world model changed)."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from auvplan.adapter.adapter import MissionAdapter
+from auvplan.adapter.adapter import MissionAdapter, ProgressFactory
 from auvplan.executive import Decision, Executive
 from auvplan.mission.events import apply_event, due_events
 from auvplan.mission.mission import Mission
@@ -25,7 +25,13 @@ from auvplan.world.truth import WorldTruth
 class Simulation:
     """One mission run. Build it, call `run()`, read the returned RunLog."""
 
-    def __init__(self, mission: Mission, replan: bool | None = None, seed: int | None = None):
+    def __init__(
+        self,
+        mission: Mission,
+        replan: bool | None = None,
+        seed: int | None = None,
+        learning_progress: ProgressFactory | None = None,
+    ):
         self.mission = mission
         self.seed = mission.spec.seed if seed is None else seed
         self.replan = mission.spec.adapter.replan if replan is None else replan
@@ -33,7 +39,7 @@ class Simulation:
         self.truth: WorldTruth = mission.new_truth()
         self.model: WorldModel = mission.new_world_model()
         self.vehicle: VehicleState = mission.new_vehicle()
-        self.adapter = MissionAdapter(mission, seed=self.seed)
+        self.adapter = MissionAdapter(mission, seed=self.seed, learning_progress=learning_progress)
         self.executive = Executive(mission, self.adapter, self.replan)
         self.fired: set[int] = set()
         self.inspected: dict[int, str] = {}
@@ -270,9 +276,15 @@ def _inside(cell: Cell, lo: Cell, hi: Cell) -> bool:
     return all(lo[i] <= cell[i] <= hi[i] for i in range(3))
 
 
-def run_mission(mission: Mission, replan: bool | None = None, seed: int | None = None) -> RunLog:
-    """Run one mission to its end and return the log."""
-    sim = Simulation(mission, replan=replan, seed=seed)
+def run_mission(
+    mission: Mission,
+    replan: bool | None = None,
+    seed: int | None = None,
+    learning_progress: ProgressFactory | None = None,
+) -> RunLog:
+    """Run one mission to its end and return the log. `learning_progress` makes a progress
+    callback for each learning run of the adapter (a progress bar, say)."""
+    sim = Simulation(mission, replan=replan, seed=seed, learning_progress=learning_progress)
     log = sim.run()
     log.scene = sim.final_scene()
     return log
