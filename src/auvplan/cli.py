@@ -1,5 +1,5 @@
 """The `auvplan` command line: run a mission, run the thesis demo, list scenarios, print the
-mission file schema.
+mission file schema, and run the mission adapter as a ROS 1 node (`ros-adapter`).
 
 Exit codes: 0 success (`run`: the mission completed; `demo`: every run matched the thesis),
 1 a mission that did not complete / a run that did not match, 2 a user error (unknown
@@ -24,6 +24,7 @@ import typer
 
 from auvplan import __version__
 from auvplan.errors import AuvplanError
+from auvplan.ros import cli as ros_cli
 
 if TYPE_CHECKING:  # pragma: no cover
     from rich.console import Console
@@ -449,6 +450,9 @@ def schema() -> None:
     from auvplan.mission.schema import MissionFile
 
     typer.echo(json.dumps(MissionFile.model_json_schema(), indent=2))
+
+
+ros_cli.register(app)
 
 
 # ---------------------------------------------------------------------- entry point
