@@ -1,11 +1,17 @@
 #!/usr/bin/env bash
 # Create (or reuse) the project's virtual environment in .venv and install auvplan into it
 # with the development extras. Safe to run again: it only installs what is missing.
+#
+# On Debian the venv is made from Debian's Python (/usr/bin/python3) with
+# --system-site-packages, so it also sees Debian's ROS 1 packages (rospy lives there):
+# the `auvplan ros-adapter` node and its tests run from the same venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PYTHON=${PYTHON:-python3}
+if [[ -z ${PYTHON:-} ]]; then
+  if [[ -x /usr/bin/python3 ]]; then PYTHON=/usr/bin/python3; else PYTHON=python3; fi
+fi
 if [[ ! -x .venv/bin/python ]]; then
-  "$PYTHON" -m venv .venv
+  "$PYTHON" -m venv --system-site-packages .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet -e '.[dev]'

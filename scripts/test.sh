@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Install auvplan into .venv with everything the tests need, then run the whole test suite.
+# Install everything the tests need (Debian packages for the ROS and browser tests, then
+# auvplan into .venv with the test extras) and run the whole test suite.
 # Extra arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+bash scripts/system-deps.sh
 bash scripts/setup.sh
 exec .venv/bin/python -m pytest "$@"
