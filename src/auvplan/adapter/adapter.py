@@ -237,16 +237,7 @@ class MissionAdapter:
         assert isinstance(m, WhaleMission)
         camera = self.mission.camera
         assert camera is not None
-        r = m.rewards
-        spec = WhaleRewardSpec(
-            r.standoff,
-            r.too_close,
-            r.collision,
-            r.far,
-            r.out_of_view,
-            r.energy_per_wh,
-            m.standoff,
-        )
+        spec = WhaleRewardSpec.of(m)
         direction, speed = dominant_direction(velocity)
         wm = build_whale_mdp(
             m.window, direction, speed, camera, spec, self.mission.energy, self.spec.gamma

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auvplan.mdp import TabularMDP
+from auvplan.mission.schema import WhaleMission
 from auvplan.vehicle import EnergyModel
 from auvplan.world.grid import (
     ACTION_NAMES,
@@ -47,6 +48,20 @@ class WhaleRewardSpec:
     out_of_view: float
     energy_per_wh: float
     band: tuple[int, int]
+
+    @classmethod
+    def of(cls, mission: WhaleMission) -> WhaleRewardSpec:
+        """The reward values and stand-off band of a whale mission file."""
+        r = mission.rewards
+        return cls(
+            r.standoff,
+            r.too_close,
+            r.collision,
+            r.far,
+            r.out_of_view,
+            r.energy_per_wh,
+            mission.standoff,
+        )
 
 
 @dataclass

@@ -181,16 +181,7 @@ class WhaleTrackingEnv(MissionEnv):
         self.whale: Whale = m.whale
         self.camera: Camera = m.camera
         self.window = spec.window
-        r = spec.rewards
-        self.rewards = WhaleRewardSpec(
-            r.standoff,
-            r.too_close,
-            r.collision,
-            r.far,
-            r.out_of_view,
-            r.energy_per_wh,
-            spec.standoff,
-        )
+        self.rewards = WhaleRewardSpec.of(spec)
         still = self.whale_mdp((0, 0, 0), 0.0)  # its encoding of (offset, heading)
         self._encoder = still
         n = self.n_relative = still.mdp.n_states

@@ -161,7 +161,7 @@ def plot_energy(log: RunLog, path: str | Path, title: str | None = None) -> Path
             label="fault / event" if first else None,
         )
         first = False
-    em = _emergency_step(log)
+    em = log.emergency_step()
     if em is not None:
         ax.axvline(em, color=EMERGENCY, linewidth=1.6, label="emergency surface")
     head, stats = run_heading(log, title)
@@ -211,31 +211,6 @@ def _legend(fig: Figure, handles: dict[str, Any], ncol: int) -> None:
         fig.subplots_adjust(left=0.02, right=0.98, top=1.0 - 0.5 / height, bottom=0.6 / height)
 
 
-def _world_size(log: RunLog) -> Cell:
-    if log.scene is not None:
-        return log.scene.size
-    pts = list(log.trajectory) or [(0, 0, 0)]
-    return (
-        max(p[0] for p in pts) + 1,
-        max(p[1] for p in pts) + 1,
-        max(p[2] for p in pts) + 1,
-    )
-
-
-def _cell_at(log: RunLog, step: int) -> Cell | None:
-    """Where the vehicle was at the start of `step`."""
-    if not log.trajectory:
-        return None
-    return log.trajectory[max(0, min(step, len(log.trajectory) - 1))]
-
-
-def _emergency_step(log: RunLog) -> int | None:
-    for r in log.step_records:
-        if r.primitive.startswith("emergencySurface"):
-            return r.step
-    return None
-
-
 # ---------------------------------------------------------------------- drawing primitives
 # Every drawer takes `dims`: 3 for the 3D view (x, y, depth), 2 for the plan view (x, y).
 def _coords(cells: Sequence[Sequence[float]], dims: int) -> Coords:
@@ -268,7 +243,7 @@ def _draw_run(ax: Any, log: RunLog, dims: int = 3) -> dict[str, Any]:
     """Draw one run into a 3D axes (dims 3) or a plan-view axes (dims 2); return the
     legend handles by label."""
     h: dict[str, Any] = {}
-    size = _world_size(log)
+    size = log.world_size()
     scene = log.scene
     if dims == 3:
         ax.computed_zorder = False  # draw in the zorder given: the vehicle's path on top
@@ -282,8 +257,8 @@ def _draw_run(ax: Any, log: RunLog, dims: int = 3) -> dict[str, Any]:
     _draw_vehicle(ax, log, dims, h)
     _draw_replans(ax, log, dims, h)
     _draw_faults(ax, log, dims, h)
-    em = _emergency_step(log)
-    c = _cell_at(log, em) if em is not None else None
+    em = log.emergency_step()
+    c = log.cell_at(em) if em is not None else None
     if c is not None:
         h["emergency surface"] = _scatter(
             ax,
@@ -519,7 +494,7 @@ def _draw_vehicle(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
 
 def _draw_replans(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
     replans = [r for r in log.replans if r.cause != "initial plan"]
-    cells = [_cell_at(log, r.step) for r in replans]
+    cells = [log.cell_at(r.step) for r in replans]
     pts = [c for c in cells if c is not None]
     if not pts:
         return
@@ -561,7 +536,7 @@ def _draw_faults(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
     for e in log.events:
         if e.kind == "perception":
             continue
-        c = _cell_at(log, e.step)
+        c = log.cell_at(e.step)
         if c is None or c in pts:
             continue
         pts.append(c)

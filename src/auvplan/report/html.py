@@ -165,31 +165,6 @@ def _cell_str(c: Sequence[int]) -> str:
     return "(" + ", ".join(str(int(v)) for v in c) + ")"
 
 
-def _world_size(log: RunLog) -> Cell:
-    if log.scene is not None:
-        return log.scene.size
-    pts = list(log.trajectory) or [(0, 0, 0)]
-    return (
-        max(p[0] for p in pts) + 1,
-        max(p[1] for p in pts) + 1,
-        max(p[2] for p in pts) + 1,
-    )
-
-
-def _cell_at(log: RunLog, step: int) -> Cell | None:
-    """Where the vehicle was at the start of `step`."""
-    if not log.trajectory:
-        return None
-    return log.trajectory[max(0, min(step, len(log.trajectory) - 1))]
-
-
-def _emergency_step(log: RunLog) -> int | None:
-    for r in log.step_records:
-        if r.primitive.startswith("emergencySurface"):
-            return r.step
-    return None
-
-
 def _whale_path(log: RunLog) -> list[Cell | None]:
     """The whale's cell at each step (None where the log has none)."""
     raw: Sequence[Any] = (log.whale or {}).get("whale_path") or []
@@ -305,7 +280,7 @@ def _xyz(cells: Sequence[Sequence[float] | None]) -> dict[str, list[float | None
 def _scene_bounds(log: RunLog) -> tuple[list[float], list[float]]:
     """(lo, hi) axis ranges of the 3D view: what the run shows, a cell of margin, the
     surface always in view, within the world."""
-    size = _world_size(log)
+    size = log.world_size()
     pts: list[Sequence[float]] = list(log.trajectory)
     scene = log.scene
     if scene is not None:
@@ -630,7 +605,7 @@ def _scene_markers(fig: Figure, log: RunLog) -> None:
     import plotly.graph_objects as go
 
     replans = [(n, r) for n, r in _replans_numbered(log) if n != "initial"]
-    cells = [_cell_at(log, r.step) for _, r in replans]
+    cells = [log.cell_at(r.step) for _, r in replans]
     if replans and any(c is not None for c in cells):
         fig.add_trace(
             go.Scatter3d(
@@ -654,7 +629,7 @@ def _scene_markers(fig: Figure, log: RunLog) -> None:
     for e in log.events:
         if e.kind == "perception":
             continue
-        cell = _cell_at(log, e.step)
+        cell = log.cell_at(e.step)
         if cell is not None:
             places.setdefault(cell, []).append(e)
     if places:
@@ -680,8 +655,8 @@ def _scene_markers(fig: Figure, log: RunLog) -> None:
                 hoverinfo="text",
             )
         )
-    em = _emergency_step(log)
-    c = _cell_at(log, em) if em is not None else None
+    em = log.emergency_step()
+    c = log.cell_at(em) if em is not None else None
     if c is not None:
         fig.add_trace(
             go.Scatter3d(
@@ -934,7 +909,7 @@ def timeline_figure(log: RunLog) -> Figure:
             row="all",
             col=1,
         )
-    em = _emergency_step(log)
+    em = log.emergency_step()
     if em is not None:
         fig.add_vline(x=em, line={"color": EMERGENCY, "width": 2}, row="all", col=1)
 
@@ -1095,7 +1070,7 @@ def _legend_items(log: RunLog) -> list[tuple[str, str, str]]:
         items.append(("dot", REPLAN, "replan, numbered as in the tables (red: no plan found)"))
     if any(e.kind != "perception" for e in log.events):
         items.append(("cross", FAULT, "fault or scripted event"))
-    if _emergency_step(log) is not None:
+    if log.emergency_step() is not None:
         items.append(("diamond", EMERGENCY, "emergency surface"))
     return items
 

@@ -76,6 +76,30 @@ class RunLog:
     whale: dict[str, Any] | None = None
     pipeline: dict[str, Any] | None = None
 
+    def world_size(self) -> Cell:
+        """The world's size, or the trajectory's extent when the log has no scene."""
+        if self.scene is not None:
+            return self.scene.size
+        pts = list(self.trajectory) or [(0, 0, 0)]
+        return (
+            max(p[0] for p in pts) + 1,
+            max(p[1] for p in pts) + 1,
+            max(p[2] for p in pts) + 1,
+        )
+
+    def cell_at(self, step: int) -> Cell | None:
+        """Where the vehicle was at the start of `step`."""
+        if not self.trajectory:
+            return None
+        return self.trajectory[max(0, min(step, len(self.trajectory) - 1))]
+
+    def emergency_step(self) -> int | None:
+        """The step the emergency surface began, if there was one."""
+        for r in self.step_records:
+            if r.primitive.startswith("emergencySurface"):
+                return r.step
+        return None
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of `auvplan run --json`."""
         out: dict[str, Any] = {
