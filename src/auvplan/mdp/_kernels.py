@@ -8,12 +8,36 @@ Padded successors carry probability 0 and contribute ``0 * V[ns]`` (V is always 
 The kernels are private: they trust their caller (``planners``) to have validated shapes,
 dtypes and parameters, and they are compiled with ``cache=True`` so that only the first run
 on a machine pays the compile time.
+
+Value iteration has two families of kernels. The *reference* kernels (:func:`vi_jacobi`,
+:func:`vi_jacobi_k1`, :func:`vi_gauss_seidel`) are the plain loops; the tests check every
+fast kernel against them. The *fast* kernels (section "fast value iteration" below) compute
+the same iterates with fewer instructions:
+
+* state indices arrive as an unsigned view of ``next_state`` (``uint32`` for the int32
+  arrays), so no negative-index wraparound code is generated around the gathers;
+* the maximum over actions is a balanced tree (A = 4, 6, 8 unrolled, selected once per
+  call) and the sup-norm of the change is kept in two accumulators over pairs of states, so
+  the loop-carried dependency chains are short;
+* for deterministic models (K = 1, every probability exactly 1) the kernels keep
+  W = gamma V next to V, so a backup is ``max_a R[s, a] + W[next[s, a]]``: no probability
+  load and no multiplication per pair. Since gamma * 1.0 * V[j] == gamma * V[j] exactly,
+  the iterates are bit-identical to the reference kernels';
+* the arithmetic is never reassociated or contracted (``fastmath`` is limited to the
+  no-NaN and no-signed-zero flags, which only let max/abs compile to min/max instructions),
+  so each fast kernel returns the reference kernel's V bit for bit;
+* Jacobi sweeps can run on all cores (``parallel=True``: numba ``prange`` over blocks of
+  states; the result does not depend on the number of threads).
+
+Gauss-Seidel kernels sweep in place, forward, or alternately forward and backward
+(symmetric Gauss-Seidel), which carries values along paths of either index direction in
+one pair of sweeps.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 # --------------------------------------------------------------------------- value iteration
 
@@ -106,6 +130,371 @@ def vi_gauss_seidel(ns, pr, rw, gamma, V, threshold, max_iter):
         if delta < threshold:
             break
     return cur, it, delta
+
+
+# --------------------------------------------------------------------------- fast value iteration
+# Only the no-NaN / no-signed-zero flags: max and abs become maxsd / andpd, while additions
+# and multiplications keep IEEE semantics and their order (no reassociation, no FMA).
+_FM = {"nnan", "nsz"}
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _det_best(ns, rw, W, b, A):
+    """max_a rw[b + a] + W[ns[b + a]] over the A entries of one state (K = 1 layout)."""
+    if A == 4:
+        q0 = rw[b] + W[ns[b]]
+        q1 = rw[b + 1] + W[ns[b + 1]]
+        q2 = rw[b + 2] + W[ns[b + 2]]
+        q3 = rw[b + 3] + W[ns[b + 3]]
+        return max(max(q0, q1), max(q2, q3))
+    if A == 6:
+        q0 = rw[b] + W[ns[b]]
+        q1 = rw[b + 1] + W[ns[b + 1]]
+        q2 = rw[b + 2] + W[ns[b + 2]]
+        q3 = rw[b + 3] + W[ns[b + 3]]
+        q4 = rw[b + 4] + W[ns[b + 4]]
+        q5 = rw[b + 5] + W[ns[b + 5]]
+        return max(max(max(q0, q1), max(q2, q3)), max(q4, q5))
+    if A == 8:
+        q0 = rw[b] + W[ns[b]]
+        q1 = rw[b + 1] + W[ns[b + 1]]
+        q2 = rw[b + 2] + W[ns[b + 2]]
+        q3 = rw[b + 3] + W[ns[b + 3]]
+        q4 = rw[b + 4] + W[ns[b + 4]]
+        q5 = rw[b + 5] + W[ns[b + 5]]
+        q6 = rw[b + 6] + W[ns[b + 6]]
+        q7 = rw[b + 7] + W[ns[b + 7]]
+        return max(max(max(q0, q1), max(q2, q3)), max(max(q4, q5), max(q6, q7)))
+    best0 = rw[b] + W[ns[b]]
+    best1 = best0
+    j = b + 1
+    end = b + A
+    while j + 1 < end:
+        best0 = max(best0, rw[j] + W[ns[j]])
+        best1 = max(best1, rw[j + 1] + W[ns[j + 1]])
+        j += 2
+    if j < end:
+        best0 = max(best0, rw[j] + W[ns[j]])
+    return max(best0, best1)
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _gen_best(ns, pr, rw, gamma, V, s, A, K):
+    """max_a rw[s, a] + gamma sum_k pr[s, a, k] V[ns[s, a, k]], summed in k order (the
+    reference kernels' arithmetic)."""
+    best = 0.0
+    for a in range(A):
+        acc = 0.0
+        for k in range(K):
+            acc += pr[s, a, k] * V[ns[s, a, k]]
+        q = rw[s, a] + gamma * acc
+        best = q if a == 0 else max(best, q)
+    return best
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _jacobi_det_block(ns, rw, A, gamma, cur, W, nxt, Wn, s0, s1):
+    """One Jacobi sweep over states [s0, s1) of a deterministic model; returns the largest
+    |change|."""
+    d0 = 0.0
+    d1 = 0.0
+    s = s0
+    while s + 1 < s1:
+        b0 = _det_best(ns, rw, W, s * A, A)
+        b1 = _det_best(ns, rw, W, s * A + A, A)
+        nxt[s] = b0
+        nxt[s + 1] = b1
+        Wn[s] = gamma * b0
+        Wn[s + 1] = gamma * b1
+        d0 = max(d0, abs(b0 - cur[s]))
+        d1 = max(d1, abs(b1 - cur[s + 1]))
+        s += 2
+    if s < s1:
+        b0 = _det_best(ns, rw, W, s * A, A)
+        nxt[s] = b0
+        Wn[s] = gamma * b0
+        d0 = max(d0, abs(b0 - cur[s]))
+    return max(d0, d1)
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _jacobi_gen_block(ns, pr, rw, gamma, cur, nxt, s0, s1):
+    """One Jacobi sweep over states [s0, s1) of a general model; returns the largest
+    |change|."""
+    A = ns.shape[1]
+    K = ns.shape[2]
+    d0 = 0.0
+    d1 = 0.0
+    s = s0
+    while s + 1 < s1:
+        b0 = _gen_best(ns, pr, rw, gamma, cur, s, A, K)
+        b1 = _gen_best(ns, pr, rw, gamma, cur, s + 1, A, K)
+        nxt[s] = b0
+        nxt[s + 1] = b1
+        d0 = max(d0, abs(b0 - cur[s]))
+        d1 = max(d1, abs(b1 - cur[s + 1]))
+        s += 2
+    if s < s1:
+        b0 = _gen_best(ns, pr, rw, gamma, cur, s, A, K)
+        nxt[s] = b0
+        d0 = max(d0, abs(b0 - cur[s]))
+    return max(d0, d1)
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _jacobi_det_run(ns, rw, A, gamma, V, threshold, max_iter):
+    S = V.shape[0]
+    cur = V.copy()
+    nxt = np.empty_like(cur)
+    W = gamma * cur
+    Wn = np.empty_like(cur)
+    delta = 0.0
+    it = 0
+    while it < max_iter:
+        it += 1
+        delta = _jacobi_det_block(ns, rw, A, gamma, cur, W, nxt, Wn, 0, S)
+        cur, nxt = nxt, cur
+        W, Wn = Wn, W
+        if delta < threshold:
+            break
+    return cur, it, delta
+
+
+@njit(cache=True, fastmath=_FM)
+def vi_jacobi_det(ns, rw, gamma, V, threshold, max_iter):
+    """Jacobi value iteration of a deterministic model (K = 1, probabilities exactly 1).
+
+    ``ns`` and ``rw`` are the flat (S * A,) views of ``next_state`` (unsigned) and
+    ``reward``. Same iterates, stopping rule and return value as :func:`vi_jacobi_k1`.
+    """
+    A = ns.shape[0] // V.shape[0]
+    if A == 4:
+        return _jacobi_det_run(ns, rw, 4, gamma, V, threshold, max_iter)
+    if A == 6:
+        return _jacobi_det_run(ns, rw, 6, gamma, V, threshold, max_iter)
+    if A == 8:
+        return _jacobi_det_run(ns, rw, 8, gamma, V, threshold, max_iter)
+    return _jacobi_det_run(ns, rw, A, gamma, V, threshold, max_iter)
+
+
+@njit(cache=True, fastmath=_FM)
+def vi_jacobi_fast(ns, pr, rw, gamma, V, threshold, max_iter):
+    """Jacobi value iteration of a general model (``ns`` an unsigned view); the iterates of
+    :func:`vi_jacobi`."""
+    S = V.shape[0]
+    cur = V.copy()
+    nxt = np.empty_like(cur)
+    delta = 0.0
+    it = 0
+    while it < max_iter:
+        it += 1
+        delta = _jacobi_gen_block(ns, pr, rw, gamma, cur, nxt, 0, S)
+        cur, nxt = nxt, cur
+        if delta < threshold:
+            break
+    return cur, it, delta
+
+
+#: States per parallel work item (a multiple of 2; 4096 states = 32 KiB of V).
+PARALLEL_BLOCK = 4096
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _jacobi_det_par_run(ns, rw, A, gamma, V, threshold, max_iter):
+    S = V.shape[0]
+    cur = V.copy()
+    nxt = np.empty_like(cur)
+    W = gamma * cur
+    Wn = np.empty_like(cur)
+    n_blocks = (S + PARALLEL_BLOCK - 1) // PARALLEL_BLOCK
+    block_delta = np.zeros(n_blocks)
+    delta = 0.0
+    it = 0
+    while it < max_iter:
+        it += 1
+        for ib in prange(n_blocks):
+            s0 = ib * PARALLEL_BLOCK
+            s1 = min(s0 + PARALLEL_BLOCK, S)
+            block_delta[ib] = _jacobi_det_block(ns, rw, A, gamma, cur, W, nxt, Wn, s0, s1)
+        delta = block_delta.max()
+        cur, nxt = nxt, cur
+        W, Wn = Wn, W
+        if delta < threshold:
+            break
+    return cur, it, delta
+
+
+@njit(cache=True, fastmath=_FM, parallel=True)
+def vi_jacobi_det_parallel(ns, rw, gamma, V, threshold, max_iter):
+    """:func:`vi_jacobi_det` with each sweep split over threads (blocks of states)."""
+    A = ns.shape[0] // V.shape[0]
+    if A == 6:
+        return _jacobi_det_par_run(ns, rw, 6, gamma, V, threshold, max_iter)
+    return _jacobi_det_par_run(ns, rw, A, gamma, V, threshold, max_iter)
+
+
+@njit(cache=True, fastmath=_FM, parallel=True)
+def vi_jacobi_parallel(ns, pr, rw, gamma, V, threshold, max_iter):
+    """:func:`vi_jacobi_fast` with each sweep split over threads (blocks of states)."""
+    S = V.shape[0]
+    cur = V.copy()
+    nxt = np.empty_like(cur)
+    n_blocks = (S + PARALLEL_BLOCK - 1) // PARALLEL_BLOCK
+    block_delta = np.zeros(n_blocks)
+    delta = 0.0
+    it = 0
+    while it < max_iter:
+        it += 1
+        for ib in prange(n_blocks):
+            s0 = ib * PARALLEL_BLOCK
+            s1 = min(s0 + PARALLEL_BLOCK, S)
+            block_delta[ib] = _jacobi_gen_block(ns, pr, rw, gamma, cur, nxt, s0, s1)
+        delta = block_delta.max()
+        cur, nxt = nxt, cur
+        if delta < threshold:
+            break
+    return cur, it, delta
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _gs_det_run(ns, rw, A, gamma, V, threshold, max_iter, symmetric, first_sweep):
+    S = V.shape[0]
+    cur = V.copy()
+    W = gamma * cur
+    delta = 0.0
+    it = 0
+    while it < max_iter:
+        backward = symmetric and (first_sweep + it) % 2 == 1
+        it += 1
+        d0 = 0.0
+        d1 = 0.0
+        i = 0
+        while i + 1 < S:
+            s = S - 1 - i if backward else i
+            b = _det_best(ns, rw, W, s * A, A)
+            d0 = max(d0, abs(b - cur[s]))
+            cur[s] = b
+            W[s] = gamma * b
+            s = S - 2 - i if backward else i + 1
+            b = _det_best(ns, rw, W, s * A, A)
+            d1 = max(d1, abs(b - cur[s]))
+            cur[s] = b
+            W[s] = gamma * b
+            i += 2
+        if i < S:
+            s = S - 1 - i if backward else i
+            b = _det_best(ns, rw, W, s * A, A)
+            d0 = max(d0, abs(b - cur[s]))
+            cur[s] = b
+            W[s] = gamma * b
+        delta = max(d0, d1)
+        if delta < threshold:
+            break
+    return cur, it, delta
+
+
+@njit(cache=True, fastmath=_FM)
+def vi_gauss_seidel_det(ns, rw, gamma, V, threshold, max_iter, symmetric, first_sweep):
+    """Gauss-Seidel value iteration of a deterministic model (flat unsigned ``ns``, flat
+    ``rw``, as :func:`vi_jacobi_det`). Forward sweeps (state 0 first) when ``symmetric`` is
+    False, the iterates of :func:`vi_gauss_seidel`; else sweeps alternate direction,
+    sweep number ``first_sweep`` (0-based) being forward when even. Same stopping rule."""
+    A = ns.shape[0] // V.shape[0]
+    if A == 6:
+        return _gs_det_run(ns, rw, 6, gamma, V, threshold, max_iter, symmetric, first_sweep)
+    if A == 4:
+        return _gs_det_run(ns, rw, 4, gamma, V, threshold, max_iter, symmetric, first_sweep)
+    return _gs_det_run(ns, rw, A, gamma, V, threshold, max_iter, symmetric, first_sweep)
+
+
+@njit(cache=True, fastmath=_FM)
+def vi_gauss_seidel_fast(ns, pr, rw, gamma, V, threshold, max_iter, symmetric, first_sweep):
+    """Gauss-Seidel value iteration of a general model (``ns`` an unsigned view); forward
+    sweeps give the iterates of :func:`vi_gauss_seidel`, ``symmetric`` alternates the
+    direction as in :func:`vi_gauss_seidel_det`."""
+    S, A, K = ns.shape
+    cur = V.copy()
+    delta = 0.0
+    it = 0
+    while it < max_iter:
+        backward = symmetric and (first_sweep + it) % 2 == 1
+        it += 1
+        d0 = 0.0
+        d1 = 0.0
+        i = 0
+        while i + 1 < S:
+            s = S - 1 - i if backward else i
+            b = _gen_best(ns, pr, rw, gamma, cur, s, A, K)
+            d0 = max(d0, abs(b - cur[s]))
+            cur[s] = b
+            s = S - 2 - i if backward else i + 1
+            b = _gen_best(ns, pr, rw, gamma, cur, s, A, K)
+            d1 = max(d1, abs(b - cur[s]))
+            cur[s] = b
+            i += 2
+        if i < S:
+            s = S - 1 - i if backward else i
+            b = _gen_best(ns, pr, rw, gamma, cur, s, A, K)
+            d0 = max(d0, abs(b - cur[s]))
+            cur[s] = b
+        delta = max(d0, d1)
+        if delta < threshold:
+            break
+    return cur, it, delta
+
+
+@njit(cache=True, fastmath=_FM)
+def greedy_q_det(ns, rw, gamma, V):
+    """:func:`greedy_q` of a deterministic model (flat unsigned ``ns`` and flat ``rw``):
+    Q = rw + (gamma V)[ns], equal bit for bit since gamma * 1.0 * V[j] == gamma * V[j]."""
+    S = V.shape[0]
+    A = ns.shape[0] // S
+    W = gamma * V
+    Q = np.empty((S, A))
+    policy = np.empty(S, dtype=np.intp)
+    residual = 0.0
+    for s in range(S):
+        b = s * A
+        best = rw[b] + W[ns[b]]
+        Q[s, 0] = best
+        arg = 0
+        for a in range(1, A):
+            q = rw[b + a] + W[ns[b + a]]
+            Q[s, a] = q
+            if q > best:
+                best = q
+                arg = a
+        policy[s] = arg
+        residual = max(residual, abs(best - V[s]))
+    return Q, policy, residual
+
+
+@njit(cache=True)
+def greedy_q(ns, pr, rw, gamma, V):
+    """Q(s, a) = rw + gamma sum_k pr V[ns] (k in order), the greedy policy (lowest action
+    on a tie, as ``numpy.argmax``) and the Bellman residual max_s |max_a Q(s, a) - V(s)|,
+    in one pass."""
+    S, A, K = ns.shape
+    Q = np.empty((S, A))
+    policy = np.empty(S, dtype=np.intp)
+    residual = 0.0
+    for s in range(S):
+        best = -np.inf
+        arg = 0
+        for a in range(A):
+            acc = 0.0
+            for k in range(K):
+                acc += pr[s, a, k] * V[ns[s, a, k]]
+            q = rw[s, a] + gamma * acc
+            Q[s, a] = q
+            if q > best:
+                best = q
+                arg = a
+        policy[s] = arg
+        d = abs(best - V[s])
+        if d > residual:
+            residual = d
+    return Q, policy, residual
 
 
 # --------------------------------------------------------------------------- fixed policy

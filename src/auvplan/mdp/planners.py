@@ -35,6 +35,7 @@ from auvplan.mdp.model import MDPError, TabularMDP
 __all__ = [
     "PlanningResult",
     "finite_horizon",
+    "lower_bound_values",
     "policy_evaluation",
     "policy_iteration",
     "prioritized_sweeping",
@@ -150,12 +151,96 @@ def _residual(Q: NDArray[np.float64], V: NDArray[np.float64]) -> float:
 # --------------------------------------------------------------------------- value iteration
 
 
+VIVariant = Literal["jacobi", "gauss-seidel", "symmetric-gauss-seidel"]
+_VI_VARIANTS = ("jacobi", "gauss-seidel", "symmetric-gauss-seidel")
+
+
+def lower_bound_values(mdp: TabularMDP) -> NDArray[np.float64]:
+    """A lower bound L <= V* with T L >= L: min(0, min R) / (1 - gamma) for non-terminal
+    states, 0 for terminal ones (every return is at least the smallest reward, or 0, at
+    every step). Value iteration started there rises monotonically to V*."""
+    gamma = _require_discounted(mdp, "lower_bound_values")
+    low = min(0.0, float(mdp.reward.min())) / (1.0 - gamma)
+    return np.where(mdp.terminal_mask, 0.0, low)
+
+
+def _unsigned(a: NDArray[np.integer[Any]]) -> NDArray[np.unsignedinteger[Any]]:
+    """A zero-copy unsigned view of non-negative state indices (lets the kernels index
+    without the negative-index wraparound code)."""
+    a = np.ascontiguousarray(a)
+    return a.view(np.dtype(f"u{a.dtype.itemsize}"))
+
+
+def _is_deterministic(mdp: TabularMDP) -> bool:
+    """K = 1 and every probability exactly 1 (then gamma * p * V == gamma * V bit for bit)."""
+    return mdp.n_successors == 1 and bool(np.all(mdp.prob == 1.0))
+
+
+def _greedy_q(
+    mdp: TabularMDP, V: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.intp], float]:
+    """Q = mdp.q_values(V), its greedy policy (lowest action on a tie) and the Bellman
+    residual ||max_a Q - V||, in one compiled pass."""
+    ns = _unsigned(mdp.next_state)
+    rw = np.ascontiguousarray(mdp.reward)
+    if _is_deterministic(mdp):
+        Q, policy, residual = _kernels.greedy_q_det(ns.reshape(-1), rw.reshape(-1), mdp.gamma, V)
+    else:
+        Q, policy, residual = _kernels.greedy_q(
+            ns, np.ascontiguousarray(mdp.prob), rw, mdp.gamma, V
+        )
+    return Q, policy, float(residual)
+
+
+def _run_value_iteration(
+    mdp: TabularMDP,
+    v0: NDArray[np.float64],
+    threshold: float,
+    n_max: int,
+    variant: str,
+    parallel: bool,
+) -> tuple[NDArray[np.float64], int, float]:
+    """Pick the kernel: deterministic (K = 1, p = 1) or general; Jacobi (sequential or
+    parallel), forward or symmetric Gauss-Seidel."""
+    gamma = mdp.gamma
+    ns = _unsigned(mdp.next_state)
+    rw = np.ascontiguousarray(mdp.reward)
+    det = _is_deterministic(mdp)
+    pr = np.ascontiguousarray(mdp.prob)
+    V: NDArray[np.float64]
+    if variant == "jacobi":
+        if det and parallel:
+            V, it, delta = _kernels.vi_jacobi_det_parallel(
+                ns.reshape(-1), rw.reshape(-1), gamma, v0, threshold, n_max
+            )
+        elif det:
+            V, it, delta = _kernels.vi_jacobi_det(
+                ns.reshape(-1), rw.reshape(-1), gamma, v0, threshold, n_max
+            )
+        elif parallel:
+            V, it, delta = _kernels.vi_jacobi_parallel(ns, pr, rw, gamma, v0, threshold, n_max)
+        else:
+            V, it, delta = _kernels.vi_jacobi_fast(ns, pr, rw, gamma, v0, threshold, n_max)
+    else:
+        symmetric = variant == "symmetric-gauss-seidel"
+        if det:
+            V, it, delta = _kernels.vi_gauss_seidel_det(
+                ns.reshape(-1), rw.reshape(-1), gamma, v0, threshold, n_max, symmetric, 0
+            )
+        else:
+            V, it, delta = _kernels.vi_gauss_seidel_fast(
+                ns, pr, rw, gamma, v0, threshold, n_max, symmetric, 0
+            )
+    return V, int(it), float(delta)
+
+
 def value_iteration(
     mdp: TabularMDP,
     epsilon: float = 1e-6,
     max_iter: int = 100_000,
-    variant: Literal["jacobi", "gauss-seidel"] = "jacobi",
-    V0: ArrayLike | None = None,
+    variant: VIVariant = "jacobi",
+    V0: ArrayLike | Literal["lower-bound"] | None = None,
+    parallel: bool = False,
 ) -> PlanningResult:
     """Value iteration: repeated Bellman optimality backups (thesis eq. 3.6),
 
@@ -170,54 +255,65 @@ def value_iteration(
     greedy policy's value is then within 2 epsilon of V*.
 
     ``variant="jacobi"`` backs up every state from V_n; ``"gauss-seidel"`` updates V in
-    place, so later states in a sweep already read the new values. The Gauss-Seidel sweep
-    is a gamma-contraction with the same fixed point, and the same stopping rule gives the
-    same two bounds.
+    place, so later states in a sweep already read the new values; ``"symmetric-gauss-seidel"``
+    does the same with sweeps alternately forward (state 0 first) and backward, so values
+    travel along paths of increasing and of decreasing state index within two sweeps. Each
+    Gauss-Seidel sweep (either direction) is a gamma-contraction with fixed point V*, and
+    the same stopping rule gives the same two bounds.
+
+    ``parallel=True`` splits each Jacobi sweep over numba's threads (the result is the same
+    as the sequential one, bit for bit); it is for ``variant="jacobi"`` only.
+
+    Deterministic models (K = 1, probabilities exactly 1) run a specialised kernel; every
+    kernel computes the same iterates as the plain loops of :mod:`auvplan.mdp._kernels`.
 
     Parameters
     ----------
     mdp : discounted model (gamma < 1; gamma = 1 raises MDPError).
     epsilon : target accuracy of the returned V in the sup-norm, > 0.
     max_iter : cap on sweeps, >= 1; ``converged`` is False when it is reached first.
-    variant : "jacobi" or "gauss-seidel".
-    V0 : initial values (S,) (a warm start, e.g. the previous plan's V), zeros if None.
+    variant : "jacobi", "gauss-seidel" or "symmetric-gauss-seidel".
+    V0 : initial values (S,) (a warm start, e.g. the previous plan's V), zeros if None, or
+        ``"lower-bound"`` for :func:`lower_bound_values` (values then rise monotonically;
+        with Gauss-Seidel sweeps this is usually the fastest cold start, see
+        docs/performance.md).
+    parallel : run Jacobi sweeps on all of numba's threads.
     """
     start = time.perf_counter()
     gamma = _require_discounted(mdp, "value_iteration")
     eps = _check_positive(epsilon, "epsilon")
     n_max = _check_int(max_iter, "max_iter", 1)
-    if variant not in ("jacobi", "gauss-seidel"):
-        raise MDPError(f"variant must be 'jacobi' or 'gauss-seidel', got {variant!r}")
-    v0 = _check_values(mdp, V0)
-    threshold = eps * (1.0 - gamma) / gamma
-    if variant == "gauss-seidel":
-        V, it, delta = _kernels.vi_gauss_seidel(
-            mdp.next_state, mdp.prob, mdp.reward, gamma, v0, threshold, n_max
+    if variant not in _VI_VARIANTS:
+        raise MDPError(
+            "variant must be 'jacobi' or 'gauss-seidel' or 'symmetric-gauss-seidel', "
+            f"got {variant!r}"
         )
-    elif mdp.n_successors == 1:
-        V, it, delta = _kernels.vi_jacobi_k1(
-            np.ascontiguousarray(mdp.next_state[:, :, 0]),
-            np.ascontiguousarray(mdp.prob[:, :, 0]),
-            mdp.reward,
-            gamma,
-            v0,
-            threshold,
-            n_max,
+    if not isinstance(parallel, bool | np.bool_):
+        raise MDPError(f"parallel must be True or False, got {parallel!r}")
+    if parallel and variant != "jacobi":
+        raise MDPError(
+            f"parallel=True is for variant='jacobi' (a Gauss-Seidel sweep is sequential), "
+            f"got variant={variant!r}"
         )
+    if isinstance(V0, str):
+        if V0 != "lower-bound":
+            raise MDPError(f"V0 must be an array of shape (S,), None or 'lower-bound', got {V0!r}")
+        v0 = lower_bound_values(mdp)
     else:
-        V, it, delta = _kernels.vi_jacobi(
-            mdp.next_state, mdp.prob, mdp.reward, gamma, v0, threshold, n_max
-        )
-    Q = mdp.q_values(V)
+        v0 = _check_values(mdp, V0)
+    threshold = eps * (1.0 - gamma) / gamma
+    V, it, delta = _run_value_iteration(mdp, v0, threshold, n_max, variant, bool(parallel))
+    Q, policy, residual = _greedy_q(mdp, V)
+    name = variant + (", parallel" if parallel else "")
     return PlanningResult(
         V=V,
-        policy=_greedy(Q),
+        policy=policy,
         iterations=int(it),
         converged=bool(delta < threshold),
         seconds=time.perf_counter() - start,
         Q=Q,
-        bellman_residual=_residual(Q, V),
-        algorithm=f"value_iteration[{variant}]",
+        bellman_residual=float(residual),
+        algorithm=f"value_iteration[{name}]",
     )
 
 

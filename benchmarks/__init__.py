@@ -1,0 +1,1 @@
+"""Benchmarks of the MDP engine against its peers; run ``python -m benchmarks.run --help``."""
