@@ -30,6 +30,39 @@ def _triad(a: Any, b: Any, c: Any, s: float, reps: int) -> None:
             a[i] = b[i] + s * c[i]
 
 
+@njit(cache=True)
+def _chase(nxt: Any, steps: int) -> int:
+    i = 0
+    for _ in range(steps):
+        i = nxt[i]
+    return i
+
+
+def _latency_rows(cfg: Config) -> list[Row]:
+    """Dependent-load latency: a pointer chase around one random cycle through an int64
+    array of the given size (every load waits for the previous one)."""
+    rows: list[Row] = []
+    rng = np.random.default_rng(0)
+    steps = 2_000_000 if cfg.quick else 5_000_000
+    sizes = ((256, "L2"), (3 * 1024, "L2/L3 (a 30^3 model's size)"), (32 * 1024, "L3"),
+             ((64 if cfg.quick else 256) * 1024, "DRAM"))
+    for kib, level in sizes:
+        n = kib * 1024 // 8
+        perm = rng.permutation(n)
+        nxt = np.empty(n, dtype=np.int64)
+        nxt[perm] = np.roll(perm, -1)  # one cycle through all n slots
+        _chase(nxt, 1000)
+        ts = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            _chase(nxt, steps)
+            ts.append(time.perf_counter() - t0)
+        rows.append({"test": f"pointer chase, {kib} KiB", "level": level,
+                     "ns per load (median)": round(median(ts) / steps * 1e9, 1),
+                     "ns per load (best)": round(min(ts) / steps * 1e9, 1)})
+    return rows
+
+
 def _lscpu() -> dict[str, str]:
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
@@ -112,3 +145,8 @@ def run_machine(cfg: Config) -> list[Row]:
 def run_bandwidth(cfg: Config) -> list[Row]:
     """Single-thread memory bandwidth: DRAM, L2- and L3-resident."""
     return _bandwidth_rows(cfg)
+
+
+def run_latency(cfg: Config) -> list[Row]:
+    """Single-thread dependent-load latency (the floor of the learners' serial chain)."""
+    return _latency_rows(cfg)

@@ -8,6 +8,7 @@ Suites (``--only`` takes a comma-separated list of names):
 
   machine     CPU, cores, memory, library versions, load average
   bandwidth   single-thread memory bandwidth (DRAM, L2-, L3-resident triad, numpy copy)
+  latency     single-thread dependent-load latency (pointer chase; L2, L3, DRAM)
   vi          value_iteration variants vs the numpy loop, 30^3 grid
   toolbox     value_iteration vs pymdptoolbox's ValueIteration on to_sparse(), 12^3 (15^3)
   learn       q_learning / sarsa / dyna_q updates/s vs pure Python, 30^3 grid
@@ -37,11 +38,12 @@ from rich.table import Table
 from benchmarks.common import SUITES, Config, Row, register_suite
 from benchmarks.jit import run_jit
 from benchmarks.learning import run_learn, run_learn_small
-from benchmarks.machine import machine_info, run_bandwidth, run_machine
+from benchmarks.machine import machine_info, run_bandwidth, run_latency, run_machine
 from benchmarks.planning import run_pymdptoolbox, run_vi
 
 register_suite("machine", run_machine, "Machine")
 register_suite("bandwidth", run_bandwidth, "Memory bandwidth (single thread)")
+register_suite("latency", run_latency, "Memory latency (single thread, dependent loads)")
 register_suite("vi", run_vi, "Value iteration, 30^3 grid (27,000 states, 6 actions, K = 1)")
 register_suite("toolbox", run_pymdptoolbox, "Value iteration vs pymdptoolbox (to_sparse())")
 register_suite("learn", run_learn, "Learners, 30^3 grid: updates per second")

@@ -438,3 +438,10 @@ def test_harness_prints_registered_suites_and_writes_json(tmp_path: Path) -> Non
     assert rows[0] == {"case": "a", "value": 1.5, "ok": True, "none": None}
     assert rows[1]["extra"] is None  # NaN is written as null
     assert data["quick"] is True and "machine" in data
+
+
+def test_warm_up_loads_every_value_iteration_kernel() -> None:
+    from auvplan.mdp.planners import warm_up
+
+    assert warm_up() >= 0.0
+    assert warm_up(parallel=True) >= 0.0

@@ -41,6 +41,7 @@ __all__ = [
     "prioritized_sweeping",
     "relative_value_iteration",
     "value_iteration",
+    "warm_up",
 ]
 
 #: Policy improvement switches action only when the gain exceeds this relative margin.
@@ -315,6 +316,27 @@ def value_iteration(
         bellman_residual=float(residual),
         algorithm=f"value_iteration[{name}]",
     )
+
+
+def warm_up(parallel: bool = False) -> float:
+    """Load (or, on a machine's first run, compile) every value-iteration kernel by solving
+    two tiny models, so that no mission pays for it later; returns the seconds it took.
+
+    Compiled kernels are cached on disk (numba ``cache=True``), so this is a cache load
+    (milliseconds) except on a fresh install. ``parallel=True`` also loads the parallel
+    kernels (and starts numba's thread pool).
+    """
+    start = time.perf_counter()
+    det = TabularMDP.deterministic(np.array([[1, 0], [1, 1]]), np.array([[-1.0, 0.0], [0.0, 0.0]]),
+                                   0.9, np.array([False, True]))
+    stoch = TabularMDP(np.array([[[0, 1]], [[1, 1]]]), np.array([[[0.5, 0.5]], [[1.0, 0.0]]]),
+                       np.array([[-1.0], [0.0]]), 0.9)
+    for mdp in (det, stoch):
+        for variant in _VI_VARIANTS:
+            value_iteration(mdp, variant=variant)  # type: ignore[arg-type]
+        if parallel:
+            value_iteration(mdp, parallel=True)
+    return time.perf_counter() - start
 
 
 # --------------------------------------------------------------------------- policy iteration
