@@ -34,6 +34,7 @@ from auvplan.world.model import WorldModel
 
 PIPELINE_SENSORS = ("camera", "imaging_sonar")
 LEARNERS = ("q_learning", "dyna_q")
+GS_START = "lower-bound"
 
 
 @dataclass
@@ -68,13 +69,16 @@ def solve(
     """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`);
     `progress` receives the steps done by a learner (planners ignore it)."""
     alg = spec.algorithm
-    if alg in ("value_iteration", "gauss_seidel"):
+    if alg == "value_iteration":
+        r = value_iteration(mdp, epsilon=spec.epsilon, max_iter=spec.max_iter, V0=V0)
+        return Solution(r.policy, r.V, r.iterations)
+    if alg == "gauss_seidel":  # symmetric sweeps, rising from a lower bound of V*
         r = value_iteration(
             mdp,
             epsilon=spec.epsilon,
             max_iter=spec.max_iter,
-            variant="gauss-seidel" if alg == "gauss_seidel" else "jacobi",
-            V0=V0,
+            variant="symmetric-gauss-seidel",
+            V0=GS_START,
         )
         return Solution(r.policy, r.V, r.iterations)
     if alg == "policy_iteration":

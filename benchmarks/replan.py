@@ -1,0 +1,101 @@
+"""Replanning inside a mission (thesis chapter 6: replanning must not keep the robot waiting).
+
+`latency`: pipeline-current with the replanner, repeated; every replan after the initial
+plan, from the event perceived to the new plan ready (world-model update of the MDP, solve,
+plan extraction: ReplanRecord.seconds), median and p95.
+
+`algorithms`: the same mission with each algorithm of the adapter: does its plan complete
+the mission, the time to the first plan and per replan, and the energy the mission used.
+"""
+
+from __future__ import annotations
+
+import statistics
+from typing import Any
+
+import numpy as np
+
+from auvplan.mission.mission import Mission, load_mission
+from auvplan.sim.runner import run_mission
+from benchmarks.common import Config, Row, register_suite
+
+ALGORITHMS = (
+    "value_iteration",
+    "gauss_seidel",
+    "policy_iteration",
+    "prioritized_sweeping",
+    "q_learning",
+    "dyna_q",
+)
+
+
+def with_algorithm(mission: Mission, algorithm: str) -> Mission:
+    adapter = mission.spec.adapter.model_copy(update={"algorithm": algorithm})
+    return Mission(mission.spec.model_copy(update={"adapter": adapter}), mission.source)
+
+
+def latency(repeats: int = 5, scenario: str = "pipeline-current") -> list[dict[str, Any]]:
+    mission = load_mission(scenario)
+    run_mission(mission)  # load the compiled kernels once, as a vehicle does before diving
+    times: list[float] = []
+    states: list[int] = []
+    for _ in range(repeats):
+        log = run_mission(mission)
+        for r in log.replans[1:]:
+            times.append(r.seconds)
+            states.append(r.n_states)
+    arr = np.array(times) * 1e3
+    return [
+        {
+            "scenario": scenario,
+            "replans": len(times),
+            "states (median)": int(statistics.median(states)),
+            "median ms": round(float(np.median(arr)), 2),
+            "p95 ms": round(float(np.percentile(arr, 95)), 2),
+            "max ms": round(float(arr.max()), 2),
+            "target": "median <= 50 ms, p95 <= 100 ms",
+            "met": bool(np.median(arr) <= 50 and np.percentile(arr, 95) <= 100),
+        }
+    ]
+
+
+def algorithms(scenario: str = "pipeline-current") -> list[dict[str, Any]]:
+    base = load_mission(scenario)
+    rows = []
+    for alg in ALGORITHMS:
+        mission = with_algorithm(base, alg)
+        run_mission(mission)  # warm caches
+        log = run_mission(mission)
+        first = log.replans[0]
+        later = [r.seconds for r in log.replans[1:]]
+        rows.append(
+            {
+                "algorithm": alg,
+                "outcome": log.outcome,
+                "first plan ms": round(first.seconds * 1e3, 1),
+                "replans": len(later),
+                "median replan ms": round(statistics.median(later) * 1e3, 1) if later else None,
+                "total planning ms": round(sum(r.seconds for r in log.replans) * 1e3, 1),
+                "energy Wh": round(log.energy_used_wh, 1),
+                "steps": log.steps,
+            }
+        )
+    return rows
+
+
+def run_replan(cfg: Config) -> list[Row]:
+    """Replanning latency on pipeline-current (quick: 2 missions, full: 5)."""
+    return latency(repeats=2 if cfg.quick else 5)
+
+
+def run_replan_algorithms(cfg: Config) -> list[Row]:
+    """The thesis's question: each algorithm's time to a plan that completes the mission."""
+    return algorithms()
+
+
+register_suite("replan", run_replan, "Replanning on pipeline-current, 30^3 with headings")
+register_suite(
+    "replan-algorithms",
+    run_replan_algorithms,
+    "Replanning on pipeline-current: each algorithm, time to a plan and energy",
+)
