@@ -19,18 +19,25 @@ from auvplan.mission.mission import Mission, load_mission
 from auvplan.sim.runner import run_mission
 from benchmarks.common import Config, Row, register_suite
 
-ALGORITHMS = (
-    "value_iteration",
-    "gauss_seidel",
-    "policy_iteration",
-    "prioritized_sweeping",
-    "q_learning",
-    "dyna_q",
+LEARN = ("q_learning", "dyna_q")
+
+ALGORITHMS: tuple[tuple[str, int | None], ...] = (
+    ("value_iteration", None),
+    ("gauss_seidel", None),
+    ("policy_iteration", None),
+    ("prioritized_sweeping", None),
+    ("q_learning", None),  # the mission file's default learning_steps (2 million)
+    ("q_learning", 20_000_000),
+    ("dyna_q", None),
+    ("dyna_q", 5_000_000),
 )
 
 
-def with_algorithm(mission: Mission, algorithm: str) -> Mission:
-    adapter = mission.spec.adapter.model_copy(update={"algorithm": algorithm})
+def with_algorithm(mission: Mission, algorithm: str, learning_steps: int | None = None) -> Mission:
+    update: dict[str, Any] = {"algorithm": algorithm}
+    if learning_steps is not None:
+        update["learning_steps"] = learning_steps
+    adapter = mission.spec.adapter.model_copy(update=update)
     return Mission(mission.spec.model_copy(update={"adapter": adapter}), mission.source)
 
 
@@ -62,8 +69,8 @@ def latency(repeats: int = 5, scenario: str = "pipeline-current") -> list[dict[s
 def algorithms(scenario: str = "pipeline-current") -> list[dict[str, Any]]:
     base = load_mission(scenario)
     rows = []
-    for alg in ALGORITHMS:
-        mission = with_algorithm(base, alg)
+    for alg, steps in ALGORITHMS:
+        mission = with_algorithm(base, alg, steps)
         run_mission(mission)  # warm caches
         log = run_mission(mission)
         first = log.replans[0]
@@ -71,6 +78,7 @@ def algorithms(scenario: str = "pipeline-current") -> list[dict[str, Any]]:
         rows.append(
             {
                 "algorithm": alg,
+                "learning steps": mission.spec.adapter.learning_steps if alg in LEARN else None,
                 "outcome": log.outcome,
                 "first plan ms": round(first.seconds * 1e3, 1),
                 "replans": len(later),
