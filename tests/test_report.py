@@ -5,15 +5,12 @@ from __future__ import annotations
 import copy
 import json
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from auvplan import demo as demo_mod
-from auvplan.mission.mission import Mission
-from auvplan.mission.schema import parse_mission
 from auvplan.report import atomic_path, atomic_write_text
 from auvplan.report.figures import count_replans, plot_energy, plot_run, plot_side_by_side
 from auvplan.report.summary import (
@@ -25,44 +22,7 @@ from auvplan.report.summary import (
     write_summary_md,
 )
 from auvplan.sim.log import EventRecord, ReplanRecord, RunLog, SceneInfo, StepRecord
-from auvplan.sim.runner import run_mission
-
-TINY_PIPELINE: dict[str, Any] = {
-    "name": "tiny-pipeline",
-    "seed": 3,
-    "max_steps": 200,
-    "world": {"size": [10, 10, 10], "start": [1, 1, 0]},
-    "mission": {"type": "pipeline_tracking", "pipeline": [[2, 2, 8], [7, 2, 8], [7, 7, 8]]},
-    "currents": [{"lo": [4, 1, 7], "hi": [5, 3, 9], "direction": "-x", "strength": 0.5}],
-}
-
-TINY_WHALE: dict[str, Any] = {
-    "name": "tiny-whale",
-    "seed": 1,
-    "max_steps": 60,
-    "world": {"size": [10, 10, 10], "start": [5, 2, 5], "start_heading": "N"},
-    "mission": {
-        "type": "whale_tracking",
-        "whale": {"path": [[1, 5, 5], [8, 5, 5]], "speed": 0.5},
-        "area": {"lo": [0, 0, 2], "hi": [9, 9, 8]},
-        "min_tracking_steps": 5,
-        "wait_timeout": 30,
-    },
-}
-
-
-def tiny_run(data: dict[str, Any], seed: int | None = None) -> RunLog:
-    return run_mission(Mission(parse_mission(data, "test"), "test"), seed=seed)
-
-
-@pytest.fixture(scope="module")
-def pipeline_log() -> RunLog:
-    return tiny_run(TINY_PIPELINE)
-
-
-@pytest.fixture(scope="module")
-def whale_log() -> RunLog:
-    return tiny_run(TINY_WHALE)
+from conftest import TINY_WHALE, tiny_run
 
 
 def synthetic_log() -> RunLog:
