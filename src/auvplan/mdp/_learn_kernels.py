@@ -311,6 +311,40 @@ def _plan(
     return st
 
 
+@njit(cache=True, inline="always")
+def _plan_model(
+    Q: Any,
+    counts: Any,
+    buf_s: Any,
+    buf_a: Any,
+    buf_s2: Any,
+    reward: Any,
+    terminal: Any,
+    n_stored: int,
+    n_plan: int,
+    al_kind: int,
+    al_p1: float,
+    al_p2: float,
+    alpha_s: Any,
+    t: int,
+    gamma: float,
+    st: Any,
+) -> Any:
+    """:func:`_plan` for a TabularMDP, whose reward R(s, a) and terminal flags are known: the
+    buffer then holds only (s, a, s'), 12 bytes a step instead of 21, and the updates are the
+    same, bit for bit."""
+    for _ in range(n_plan):
+        j, st = next_int(st, n_stored)
+        ps = buf_s[j]
+        pa = buf_a[j]
+        ps2 = buf_s2[j]
+        pr = reward[ps, pa]
+        target = pr if terminal[ps2] else pr + gamma * q_max(Q, ps2)
+        alpha = step_size(al_kind, al_p1, al_p2, alpha_s, t, counts, ps, pa)
+        Q[ps, pa] += alpha * (target - Q[ps, pa])
+    return st
+
+
 @njit(cache=True)
 def plan_updates(
     Q: Any,
@@ -357,9 +391,7 @@ def _dyna_q_loop(
     n_ret: int,
     buf_s: Any,
     buf_a: Any,
-    buf_r: Any,
     buf_s2: Any,
-    buf_done: Any,
     n_plan: int,
     al_kind: int,
     ep_kind: int,
@@ -396,11 +428,9 @@ def _dyna_q_loop(
         Q[s, a] += alpha * (target - Q[s, a])
         buf_s[t] = s
         buf_a[t] = a
-        buf_r[t] = r
         buf_s2[t] = s2
-        buf_done[t] = done
-        st = _plan(Q, counts, buf_s, buf_a, buf_r, buf_s2, buf_done, t + 1, n_plan,
-                   al_kind, al_p1, al_p2, alpha_s, t, gamma, st)
+        st = _plan_model(Q, counts, buf_s, buf_a, buf_s2, reward, terminal, t + 1, n_plan,
+                         al_kind, al_p1, al_p2, alpha_s, t, gamma, st)
         ep_ret += r
         ep_len += 1
         i += 1
@@ -531,7 +561,7 @@ def dyna_q_kernel(
     next_state: Any, prob: Any, reward: Any, terminal: Any, starts: Any, Q: Any,
     counts: Any, alpha_s: Any, eps_s: Any, gamma: float, max_ep: int, t0: int, n: int,
     rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int, buf_s: Any, buf_a: Any,
-    buf_r: Any, buf_s2: Any, buf_done: Any, n_plan: int,
+    buf_s2: Any, n_plan: int,
 ) -> tuple[int, int]:
     """Run up to ``n`` real Dyna-Q steps (each followed by ``n_plan`` planning updates)."""
     al_kind = int(alpha_s[0])
@@ -539,11 +569,10 @@ def dyna_q_kernel(
     if al_kind == KIND_CONSTANT and ep_kind == KIND_CONSTANT:
         return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
                             eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                            buf_s, buf_a, buf_r, buf_s2, buf_done, n_plan, KIND_CONSTANT,
-                            KIND_CONSTANT)
+                            buf_s, buf_a, buf_s2, n_plan, KIND_CONSTANT, KIND_CONSTANT)
     return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
                         eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                        buf_s, buf_a, buf_r, buf_s2, buf_done, n_plan, al_kind, ep_kind)
+                        buf_s, buf_a, buf_s2, n_plan, al_kind, ep_kind)
 
 
 @njit(cache=True)

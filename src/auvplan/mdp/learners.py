@@ -394,8 +394,7 @@ def _control(
         if algo == "dyna":
             idx = mdp.next_state.dtype
             bufs = (np.zeros(c.n_steps, dtype=idx), np.zeros(c.n_steps, dtype=np.int32),
-                    np.zeros(c.n_steps, dtype=np.float64), np.zeros(c.n_steps, dtype=idx),
-                    np.zeros(c.n_steps, dtype=np.bool_))
+                    np.zeros(c.n_steps, dtype=idx))
 
             def call(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
                 return K.dyna_q_kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret, *bufs,
@@ -501,8 +500,9 @@ def dyna_q(
     of every real transition (s, a, r, s') seen so far, and a simulated update uses one
     drawn uniformly from it: an empirical (sample) model, so repeated outcomes of a
     stochastic (s, a) are replayed in their observed proportions, which is correct for
-    stochastic MDPs too. The buffer is preallocated for ``n_steps`` transitions (about 21
-    bytes each).
+    stochastic MDPs too. The buffer is preallocated for ``n_steps`` transitions: 12 bytes
+    each, (s, a, s'), on a TabularMDP (whose R(s, a) and terminal flags are known), 21 on an
+    environment (r and the episode end are stored too).
 
     ``steps`` of the result counts real steps only; ``planning_updates`` is
     ``n_steps * planning_steps``. A planning update uses the step size of the real step it
