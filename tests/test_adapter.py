@@ -167,3 +167,15 @@ def test_transition_reward_matches_the_mdp_rows() -> None:
         e = float(m.energy.step_energy(action, 1)) * energy
         r = transition_reward(m.pipeline, CAMERA, rewards(m), 1, cell, nxt)  # type: ignore[arg-type]
         assert r - e == pytest.approx(pm.mdp.reward[s, action])
+
+
+def test_a_plan_one_step_from_the_end_expects_the_end_cell() -> None:
+    m = small_mission()
+    adapter = MissionAdapter(m)
+    vehicle = m.new_vehicle()
+    vehicle.cell, vehicle.heading = (9, 7, 6), 0  # facing N, one cell before the end
+    result = adapter.replan_pipeline(m.new_world_model(), vehicle, 2, "test", 0)
+    assert result.plan is not None
+    steps = [s for p in result.plan.primitives for s in (p.steps or [])]
+    assert [s.cell for s in steps] == [(9, 8, 6)]
+    assert result.plan.describe()[-1] == "surface()"

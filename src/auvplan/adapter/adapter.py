@@ -29,7 +29,7 @@ from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive
 from auvplan.mission.schema import PipelineMission, WhaleMission
 from auvplan.vehicle import VehicleState
-from auvplan.world.grid import SimpleAction
+from auvplan.world.grid import Cell, SimpleAction, action_effect
 from auvplan.world.model import WorldModel
 
 PIPELINE_SENSORS = ("camera", "imaging_sonar")
@@ -165,7 +165,7 @@ class MissionAdapter:
         if steps is None:
             reason = "no plan reaches the pipeline's end from here with the world model as known"
             return self._infeasible(cause, step, t0, n, reason, sol.iterations)
-        planned = [_planned(pm, s_next, a) for s_next, a in steps]
+        planned = planned_steps(pm, steps, vehicle.cell, vehicle.heading)
         energy = self._plan_energy(model, vehicle, planned)
         budget = vehicle.battery_wh - self.mission.reserve_wh
         if energy > budget:
@@ -300,17 +300,27 @@ def _phases(pm: PipelineMDP, steps: list[tuple[int, int]]) -> list[tuple[int, in
     return out
 
 
-def _planned(pm: PipelineMDP, s_next: int, action: int) -> PlannedStep:
-    d = pm.decode(s_next)
-    if d is None:  # the done state: the vehicle stays where the last move took it
-        return PlannedStep(action, (-1, -1, -1), -1)
-    _, cell, heading = d
-    return PlannedStep(action, cell, heading)
+def planned_steps(
+    pm: PipelineMDP, steps: list[tuple[int, int]], cell: Cell, heading: int
+) -> list[PlannedStep]:
+    """The rollout as planned steps: each action with the cell and heading it should reach.
+    The step into the absorbing `done` state reaches the cell its action moves to from the
+    step before (the most likely outcome, the push of a believed current aside)."""
+    out: list[PlannedStep] = []
+    for s_next, action in steps:
+        d = pm.decode(s_next)
+        if d is None:
+            delta, new_h = action_effect(action, heading)
+            cell = (cell[0] + int(delta[0]), cell[1] + int(delta[1]), cell[2] + int(delta[2]))
+            heading = int(new_h)
+        else:
+            _, cell, heading = d
+        out.append(PlannedStep(action, cell, heading))
+    return out
 
 
 def pipeline_plan(planned: list[PlannedStep], phases: list[int], sensor: str) -> Plan:
     """Group planned simple actions into primitives: depth, goto, trackPipeline, hover."""
-    _fix_done_step(planned)
     prims: list[Primitive] = []
     for step, phase in zip(planned, phases, strict=True):
         kind = _kind(step.action, phase)
@@ -322,20 +332,6 @@ def pipeline_plan(planned: list[PlannedStep], phases: list[int], sensor: str) ->
         _set_params(p)
     prims.append(Primitive("surface"))
     return Plan(prims, source="adapter")
-
-
-def _fix_done_step(planned: list[PlannedStep]) -> None:
-    """The last step into `done` has no decoded cell: recompute it from the previous one."""
-    if planned and planned[-1].heading == -1:
-        from auvplan.world.grid import action_effect
-
-        prev_cell = planned[-2].cell if len(planned) > 1 else None
-        prev_h = planned[-2].heading if len(planned) > 1 else 0
-        if prev_cell is None:
-            return
-        delta, new_h = action_effect(planned[-1].action, prev_h)
-        cell = tuple(int(prev_cell[i] + delta[i]) for i in range(3))
-        planned[-1] = PlannedStep(planned[-1].action, cell, int(new_h))  # type: ignore[arg-type]
 
 
 def _kind(action: int, phase: int) -> str:
