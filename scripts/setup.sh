@@ -11,6 +11,15 @@ if [[ -z ${PYTHON:-} ]]; then
   if [[ -x /usr/bin/python3 ]]; then PYTHON=/usr/bin/python3; else PYTHON=python3; fi
 fi
 if [[ ! -x .venv/bin/python ]]; then
+  if ! "$PYTHON" -c "import ensurepip" 2>/dev/null; then
+    # Debian ships venv's pip bootstrap separately (python3-venv)
+    if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
+      apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-venv >/dev/null
+    else
+      echo "error: $PYTHON cannot create a venv; install Debian's python3-venv" >&2
+      exit 1
+    fi
+  fi
   "$PYTHON" -m venv --system-site-packages .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
