@@ -695,6 +695,36 @@ def _segments(log: RunLog) -> list[tuple[int, int, str]]:
     return segs
 
 
+def _marker_lane(
+    fig: Any,
+    lanes: list[str],
+    lane: str,
+    steps: list[int],
+    marker: dict[str, Any],
+    hover: list[str],
+) -> None:
+    """One timeline lane of markers at `steps` (nothing, and no lane, when there are none)."""
+    if not steps:
+        return
+    import plotly.graph_objects as go
+
+    lanes.append(lane)
+    fig.add_trace(
+        go.Scatter(
+            x=steps,
+            y=[lane] * len(steps),
+            mode="markers",
+            marker=marker,
+            name=lane,
+            hovertext=hover,
+            hoverinfo="text",
+            showlegend=False,
+        ),
+        row=1,
+        col=1,
+    )
+
+
 def timeline_figure(log: RunLog) -> Figure:
     """Events, replans and the battery over the steps (a plotly Figure, x = step)."""
     import plotly.graph_objects as go
@@ -777,65 +807,32 @@ def timeline_figure(log: RunLog) -> Figure:
         (LANE_EVENTS, [e for e in log.events if e.kind != "perception"], FAULT, "x"),
         (LANE_PERCEPTION, [e for e in log.events if e.kind == "perception"], PERCEPTION, "circle"),
     ):
-        if not events:
-            continue
-        lanes.append(lane)
-        fig.add_trace(
-            go.Scatter(
-                x=[e.step for e in events],
-                y=[lane] * len(events),
-                mode="markers",
-                marker={"size": 11, "symbol": symbol, "color": colour, "line": {"width": 1}},
-                name=lane,
-                hovertext=[
-                    f"<b>{_esc(e.kind)}</b> at step {e.step}<br>{_hover_text(e.detail)}"
-                    for e in events
-                ],
-                hoverinfo="text",
-                showlegend=False,
-            ),
-            row=1,
-            col=1,
+        _marker_lane(
+            fig,
+            lanes,
+            lane,
+            [e.step for e in events],
+            {"size": 11, "symbol": symbol, "color": colour, "line": {"width": 1}},
+            [f"<b>{_esc(e.kind)}</b> at step {e.step}<br>{_hover_text(e.detail)}" for e in events],
         )
     seen = [r.step for r in log.step_records if r.whale_perceived]
-    if seen:
-        lanes.append(LANE_WHALE)
-        fig.add_trace(
-            go.Scatter(
-                x=seen,
-                y=[LANE_WHALE] * len(seen),
-                mode="markers",
-                marker={
-                    "size": 6,
-                    "symbol": "line-ns",
-                    "color": WHALE,
-                    "line": {"width": 2, "color": WHALE},
-                },
-                name=LANE_WHALE,
-                hovertext=[f"whale perceived at step {s}" for s in seen],
-                hoverinfo="text",
-                showlegend=False,
-            ),
-            row=1,
-            col=1,
-        )
+    _marker_lane(
+        fig,
+        lanes,
+        LANE_WHALE,
+        seen,
+        {"size": 6, "symbol": "line-ns", "color": WHALE, "line": {"width": 2, "color": WHALE}},
+        [f"whale perceived at step {s}" for s in seen],
+    )
     pushed = [r.step for r in log.step_records if r.pushed]
-    if pushed:
-        lanes.append(LANE_PUSHED)
-        fig.add_trace(
-            go.Scatter(
-                x=pushed,
-                y=[LANE_PUSHED] * len(pushed),
-                mode="markers",
-                marker={"size": 8, "symbol": "diamond-open", "color": CURRENT},
-                name=LANE_PUSHED,
-                hovertext=[f"step {s}: pushed by a current" for s in pushed],
-                hoverinfo="text",
-                showlegend=False,
-            ),
-            row=1,
-            col=1,
-        )
+    _marker_lane(
+        fig,
+        lanes,
+        LANE_PUSHED,
+        pushed,
+        {"size": 8, "symbol": "diamond-open", "color": CURRENT},
+        [f"step {s}: pushed by a current" for s in pushed],
+    )
 
     # the battery: before the first step, then after each step
     steps = [0] + [r.step + 1 for r in log.step_records]
