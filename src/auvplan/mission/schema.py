@@ -247,6 +247,16 @@ class AdapterSpec(_Strict):
     patience: Annotated[int, Field(ge=1)] = 6
     current_spread: Annotated[int, Field(ge=0, le=10)] = 3
     planning_margin: Annotated[int, Field(ge=1)] | None = 6
+    time_budget_s: Annotated[float, Field(gt=0.0, le=3600.0)] = Field(
+        10.0,
+        description="wall-clock seconds one adapter call may take; when it runs out the "
+        "adapter uses the best plan found so far, or reports that it has none",
+    )
+    memory_limit_mb: Annotated[float, Field(ge=16.0, le=65536.0)] = Field(
+        4096.0,
+        description="the most memory (MB) one planning model may take; a larger model is "
+        "planned in a smaller region, or refused with a message naming this setting",
+    )
 
 
 class MissionFile(_Strict):
