@@ -20,6 +20,7 @@ import numpy as np
 from auvplan.adapter.adapter import MissionAdapter, ReplanResult
 from auvplan.adapter.pipeline import advance_phase
 from auvplan.adapter.record import ReplanRecord
+from auvplan.control.surfacing import SurfaceGuide
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive, steer, steer_heading
 from auvplan.vehicle import Mode, VehicleState
@@ -34,7 +35,10 @@ from auvplan.world.grid import (
 from auvplan.world.model import WorldModel
 
 INSTANT = ("initializeVehicle", "alarm", "stopVehicle")
+SURFACING = ("surface", "emergencySurface")  # closed loop on the world model's map
+STEERED = (*SURFACING, "waitForTarget", "followTarget", "hover")  # no planned expansion
 MAX_REPLANS_PER_STEP = 3
+MAX_DECISION_PASSES = 64
 SAFETY_RADIUS = 1  # followTarget never moves within this Chebyshev distance of the whale
 
 
@@ -119,6 +123,10 @@ class Executive:
         self._recovering = 0
         self._taken = 0
         self._limit = 0
+        self._failures = 0
+        self.ended = False
+        self.timed_out = False
+        self.surfacing = SurfaceGuide()
         self.whale = WhaleFollower(mission, adapter, self.replans.append)
 
     # ------------------------------------------------------------------ plans
@@ -173,48 +181,79 @@ class Executive:
         return self.plan.primitives[self.index] if self.index < len(self.plan.primitives) else None
 
     def decide(self, vehicle: VehicleState, model: WorldModel, step: int) -> Decision:
-        """The action selector: the next simple action, after the capability check."""
-        failures = 0
-        while True:
+        """The action selector: the next simple action, after the capability check.
+
+        Each pass either returns an action, or changes the executive's state (a primitive
+        done, a failure flagged, a new plan, an emergency surface, the end). A step makes at
+        most MAX_DECISION_PASSES passes; the replanner is called at most
+        MAX_REPLANS_PER_STEP times before an emergency surface; a failure of the emergency
+        surface itself ends the mission. So a decision always comes.
+        """
+        self._failures = 0
+        for _ in range(MAX_DECISION_PASSES):
             if self.pending is not None:
-                cause, self.pending = self.pending, None
-                failures += 1
-                if failures > MAX_REPLANS_PER_STEP:
-                    cause = f"{cause}; replanning gave no executable plan {failures - 1} times"
-                    self._emergency(f"emergency surface: {cause}", "aborted")
-                else:
-                    self._handle_failure(cause, vehicle, model, step)
+                self._resolve(self.pending, vehicle, model, step)
             prim = self.current
-            if prim is None:
+            if self.ended or prim is None:
                 return Decision(None, "", end=True)
-            if not self._started:
-                problem = self.check_capabilities(prim, vehicle, model)
-                if problem is not None:
-                    self.pending = problem
-                    continue
-                self._start(prim, vehicle)
-                if prim.name in INSTANT:
-                    self._instant(prim, vehicle, step)
-                    self._advance()
-                    continue
-            decision = self._next_step(prim, vehicle, model, step)
-            if decision is None:
-                self._advance()
-                continue
-            if decision.action is None:  # the primitive failed: handle it on the next pass
-                if self.pending is None:
-                    self.pending = self.whale.failure or f"{prim.describe()} failed"
-                continue
-            if decision.expected is not None and (problem := self._battery_short(prim, vehicle)):
+            decision = self._try(prim, vehicle, model, step)
+            if decision is not None:
+                return decision
+        self._end(f"the executive found no executable action in {MAX_DECISION_PASSES} passes")
+        return Decision(None, "", end=True)
+
+    def _resolve(self, cause: str, vehicle: VehicleState, model: WorldModel, step: int) -> None:
+        """Handle a flagged failure: replan, or surface, or end a failed emergency surface."""
+        self.pending = None
+        self._failures += 1
+        if self.emergency:
+            self._end(f"the emergency surface did not reach the surface: {cause}")
+        elif self._failures > MAX_REPLANS_PER_STEP:
+            cause = f"{cause}; replanning gave no executable plan {self._failures - 1} times"
+            self._emergency(f"emergency surface: {cause}", "aborted")
+        else:
+            self._handle_failure(cause, vehicle, model, step)
+
+    def _try(
+        self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int
+    ) -> Decision | None:
+        """One pass of the action selector on the current primitive: the decision to act on,
+        or None when the pass changed the state instead."""
+        if not self._started:
+            problem = self.check_capabilities(prim, vehicle, model)
+            if problem is not None:
                 self.pending = problem
-                continue
-            if self.next_cell_blocked(decision, vehicle, model):
-                self.pending = (
-                    f"capability check failed for {prim.describe()}: the next cell is known "
-                    "to be blocked"
-                )
-                continue
-            return decision
+                return None
+            self._start(prim, vehicle)
+            if prim.name in INSTANT:
+                self._instant(prim, vehicle, step)
+                self._advance()
+                return None
+        decision = self._next_step(prim, vehicle, model, step)
+        if decision is None:
+            self._advance()
+            return None
+        if decision.action is None:  # the primitive failed: handle it on the next pass
+            if self.pending is None:
+                self.pending = self.whale.failure or f"{prim.describe()} failed"
+            return None
+        if decision.expected is not None and (problem := self._battery_short(prim, vehicle)):
+            self.pending = problem
+            return None
+        if self.next_cell_blocked(decision, vehicle, model):
+            self.pending = (
+                f"capability check failed for {prim.describe()}: the next cell is known "
+                "to be blocked"
+            )
+            return None
+        return decision
+
+    def _end(self, why: str) -> None:
+        """End the mission where it is; the reason keeps what led here and adds `why`."""
+        self.ended = True
+        if self.status.outcome is None:
+            self.status.outcome = "aborted"
+        self.status.reason = f"{self.status.reason}; {why}" if self.status.reason else why
 
     def _start(self, prim: Primitive, vehicle: VehicleState) -> None:
         self._started = True
@@ -224,7 +263,7 @@ class Executive:
         self._cursor = 0
         if prim.steps is not None:
             self._steps = list(prim.steps)
-        elif prim.closed_loop or prim.name in ("waitForTarget", "followTarget", "hover"):
+        elif prim.closed_loop or prim.name in STEERED:
             self._steps = []
         else:
             self._steps = expand(prim, vehicle.cell, vehicle.heading, self.mission)
@@ -250,6 +289,8 @@ class Executive:
     ) -> Decision | None:
         if prim.name in ("waitForTarget", "followTarget"):
             return self.whale.step(prim, vehicle, model, step, self._taken_inc())
+        if prim.name in SURFACING:
+            return self._surface_step(prim, vehicle, model)
         if prim.closed_loop:
             return self._closed_loop(prim, vehicle, model, step)
         if prim.name == "hover":
@@ -285,6 +326,20 @@ class Executive:
         if model.whale is not None:
             a = evade(vehicle, model.whale.predict(step), a, self.mission.grid.contains)
         return Decision(a, prim.describe(), None)
+
+    def _surface_step(
+        self, prim: Primitive, vehicle: VehicleState, model: WorldModel
+    ) -> Decision | None:
+        """surface and emergencySurface: the next move of the way up (control.surfacing),
+        found again from where the vehicle is each step; done at z = 0."""
+        guidance = self.surfacing.action(model, vehicle.cell, vehicle.heading)
+        if guidance.action is None and not guidance.reason:
+            return None
+        if guidance.action is None:
+            self.pending = f"{prim.describe()} failed: {guidance.reason}"
+            return Decision(None, prim.describe())
+        self._taken += 1
+        return Decision(guidance.action, prim.describe(), None)
 
     def _taken_inc(self) -> int:
         self._taken += 1
@@ -391,10 +446,15 @@ class Executive:
         vehicle: VehicleState,
         model: WorldModel,
         pushed: Cell | None,
+        contact: bool = False,
     ) -> None:
         """The status monitor: compare the outcome with the plan's expectation, update the
-        world model with the drift felt and the mission progress, flag what needs a replan."""
+        world model with the drift felt, an obstacle touched (`contact`: the move was refused
+        by something solid, the cell it aimed at is blocked) and the mission progress, and
+        flag what needs a replan."""
         model.feel_current(origin, vehicle.cell, pushed)
+        if contact and decision.action is not None:
+            model.add_blocked({_nominal(origin, vehicle.heading, decision.action)})
         if self.mission.pipeline is not None:
             levels = self.adapter.sensor_levels(vehicle)
             view = levels.view if levels is not None else -1
@@ -448,6 +508,9 @@ class Executive:
     ) -> None:
         if self.emergency:
             return
+        if self.pipeline_done:  # nothing is left to plan: only the way up remains
+            self._surface_now(step, f"{cause}; the pipeline is inspected: surfacing")
+            return
         if not self.replan_enabled:
             self._emergency(f"{cause}; no replanner, emergency surface", "failed")
             return
@@ -467,6 +530,23 @@ class Executive:
         self.sensor = result.sensor
         self.set_plan(result.plan, vehicle)
 
+    def _surface_now(self, step: int, note: str) -> None:
+        """Surface in closed loop, keeping the outcome the mission has earned so far."""
+        self.status.notes.append((step, note))
+        self.emergency = True
+        self.plan = Plan([Primitive("emergencySurface")], "executive")
+        self.index = 0
+        self._started = False
+
+    def mission_timed_out(self, step: int, max_steps: int) -> None:
+        """max_steps is reached: the mission ends here, and the vehicle surfaces in closed
+        loop (the outcome, decided at the end, says that max_steps was reached)."""
+        if self.ended:
+            return
+        self.timed_out = True
+        what = "the final surface" if self.pipeline_done or self.emergency else "the mission"
+        self._surface_now(step, f"max_steps ({max_steps}) reached during {what}: surfacing")
+
     def _emergency(self, reason: str, outcome: str) -> None:
         self.emergency = True
         self.status.outcome = outcome
@@ -474,6 +554,13 @@ class Executive:
         self.plan = Plan([Primitive("emergencySurface")], "executive")
         self.index = 0
         self._started = False
+
+
+def _nominal(cell: Cell, heading: int, action: int) -> Cell:
+    """The cell `action` moves to from `cell` in still water (a move that keeps its heading:
+    forward, backward, up, down)."""
+    delta, _ = action_effect(action, heading)
+    return (cell[0] + int(delta[0]), cell[1] + int(delta[1]), cell[2] + int(delta[2]))
 
 
 def evade(vehicle: VehicleState, whale: Cell, preferred: int, inside: object) -> int:

@@ -18,7 +18,15 @@ Cell = tuple[int, int, int]
 
 @dataclass
 class StepRecord:
-    """One simulation step: what the vehicle did and where it ended up."""
+    """One simulation step: what the vehicle did and where it ended up.
+
+    Facts, not text: `pushed` is the displacement a sea current added after the move (a
+    unit vector, None when there was none), `contact` is True when the move ran into an
+    obstacle and was refused, `phase` is the mission progress after the step (pipeline:
+    0 approach, j + 1 leg j, n_legs + 1 done; None for other missions). The heading before
+    the step is the previous record's (the scene's start heading for the first), so every
+    move can be replayed from the log alone.
+    """
 
     step: int
     primitive: str
@@ -27,23 +35,36 @@ class StepRecord:
     heading: str
     battery_wh: float
     energy_wh: float
-    pushed: bool = False
+    pushed: Cell | None = None
     whale_cell: Cell | None = None
     whale_perceived: bool = False
+    contact: bool = False
+    phase: int | None = None
 
 
 @dataclass
 class EventRecord:
-    """A scripted fault or a perception that changed the world model."""
+    """A scripted fault, a perception that changed the world model, or a change of the
+    vehicle's capabilities. `detail` is the sentence for people; `data` holds the same
+    facts as fields (see docs/reports.md: an appeared obstacle's box, a current's spec, the
+    capability that failed, a battery level, the cells the sonar detected)."""
 
     step: int
     kind: str
     detail: str
+    data: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
 class SceneInfo:
-    """Static geometry for figures: grid size, pipeline, regions, start point."""
+    """The geometry of the run: grid size, start pose, pipeline, regions.
+
+    `currents` are dicts {lo, hi, direction (unit vector), strength, name, step}, with
+    `step` None for a current there from the start and the step it appeared otherwise;
+    `obstacle_boxes` are {lo, hi, step, except}, the cells of the inclusive box lo..hi
+    blocked from `step` on (None: charted), but for the cells in `except` (where the
+    vehicle stood when it appeared). `obstacles` lists the blocked cells for figures.
+    """
 
     size: Cell
     start: Cell
@@ -51,6 +72,8 @@ class SceneInfo:
     currents: list[dict[str, Any]] = field(default_factory=list)
     obstacles: list[Cell] = field(default_factory=list)
     area: tuple[Cell, Cell] | None = None
+    start_heading: str = "E"
+    obstacle_boxes: list[dict[str, Any]] = field(default_factory=list)
 
 
 @dataclass
@@ -75,6 +98,8 @@ class RunLog:
     scene: SceneInfo | None = None
     whale: dict[str, Any] | None = None
     pipeline: dict[str, Any] | None = None
+    max_steps: int = 0
+    surfaced: bool = False
 
     def world_size(self) -> Cell:
         """The world's size, or the trajectory's extent when the log has no scene."""
@@ -120,6 +145,8 @@ class RunLog:
             "final_plan": list(self.final_plan),
             "step_records": [asdict(s) for s in self.step_records],
             "scene": asdict(self.scene) if self.scene else None,
+            "max_steps": self.max_steps,
+            "surfaced": self.surfaced,
         }
         if self.whale is not None:
             out.update(self.whale)

@@ -13,8 +13,8 @@ import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter, ProgressFactory
 from auvplan.executive import Decision, Executive
-from auvplan.mission.events import apply_event, due_events
-from auvplan.mission.mission import Mission
+from auvplan.mission.events import apply_event, current_fields, due_events
+from auvplan.mission.mission import Mission, current_from_spec
 from auvplan.sim.log import EventRecord, RunLog, SceneInfo, StepRecord
 from auvplan.vehicle import Mode, VehicleState
 from auvplan.world.grid import ACTION_NAMES, Cell, chebyshev
@@ -55,11 +55,32 @@ class Simulation:
 
     # ------------------------------------------------------------------ main loop
     def run(self) -> RunLog:
+        """Run the mission to its end: the plan is done, the mission ended, the battery is
+        dead, or max_steps is reached. At max_steps the mission ends and the vehicle
+        surfaces in closed loop, within surfacing_allowance() more steps."""
         self._perceive(0)
         self.executive.initial_plan(self.vehicle, self.model, 0)
         self.log.plan = self.executive.plan.describe()
-        step = 0
-        while step < self.mission.spec.max_steps:
+        max_steps = self.mission.spec.max_steps
+        step = self._loop(0, max_steps)
+        if step >= max_steps and self._underway():
+            self.executive.mission_timed_out(step, max_steps)
+            step = self._loop(step, step + self.surfacing_allowance())
+        self._finish(step)
+        return self.log
+
+    def surfacing_allowance(self) -> int:
+        """Steps the vehicle may take to surface after max_steps: twice the world's
+        depth, width and length together (room to climb around what blocks the way up)."""
+        return 2 * sum(self.mission.spec.world.size)
+
+    def _underway(self) -> bool:
+        v = self.vehicle
+        return v.battery_wh > 0.0 and v.cell[2] > 0 and not self.executive.ended
+
+    def _loop(self, step: int, stop: int) -> int:
+        """Step the closed loop from `step` until `stop` or the end; the step reached."""
+        while step < stop:
             self._fire_events(step)
             self._perceive(step)
             decision = self.executive.decide(self.vehicle, self.model, step)
@@ -69,8 +90,7 @@ class Simulation:
             step += 1
             if self.vehicle.battery_wh <= 0.0:
                 break
-        self._finish(step)
-        return self.log
+        return step
 
     def _act(self, decision: Decision, step: int) -> None:
         v = self.vehicle
@@ -90,7 +110,7 @@ class Simulation:
         v.battery_wh = max(0.0, v.battery_wh - energy)
         self.log.energy_used_wh += energy
         self.log.trajectory.append(v.cell)
-        whale = self.truth.whale_cell(step + 1)
+        self.executive.monitor(decision, before, v, self.model, outcome.pushed, outcome.blocked)
         self.log.step_records.append(
             StepRecord(
                 step=step,
@@ -100,11 +120,12 @@ class Simulation:
                 heading=v.heading_name,
                 battery_wh=round(v.battery_wh, 6),
                 energy_wh=round(energy, 6),
-                pushed=outcome.pushed is not None,
-                whale_cell=whale,
+                pushed=outcome.pushed,
+                whale_cell=self.truth.whale_cell(step + 1),
+                contact=outcome.blocked,
+                phase=self.executive.phase if self.mission.pipeline is not None else None,
             )
         )
-        self.executive.monitor(decision, before, v, self.model, outcome.pushed)
         self._inspect()
 
     # ------------------------------------------------------------------ perception
@@ -113,11 +134,15 @@ class Simulation:
         sonar = self.mission.sonar
         if sonar is not None and v.has("imaging_sonar"):
             seen = sonar.detect(v.cell, self.truth.blocked)
+            fresh = sorted(c for c in seen if c not in self.model.blocked)
             new = self.model.add_blocked(seen)
             if new:
                 self.log.events.append(
                     EventRecord(
-                        step, "perception", f"imaging sonar detected {len(seen)} blocked cells"
+                        step,
+                        "perception",
+                        f"imaging sonar detected {len(seen)} blocked cells",
+                        {"sensor": "imaging_sonar", "blocked": [list(c) for c in fresh]},
                     )
                 )
             self.executive.perceived(self.model, new)
@@ -129,7 +154,12 @@ class Simulation:
                 if w.first_perceived_step is None:
                     w.first_perceived_step = step
                     self.log.events.append(
-                        EventRecord(step, "perception", f"whale perceived at {list(whale)}")
+                        EventRecord(
+                            step,
+                            "perception",
+                            f"whale perceived at {list(whale)}",
+                            {"sensor": "camera", "whale": list(whale)},
+                        )
                     )
                 self.model.see_whale(whale, step)
                 if self.log.step_records:
@@ -153,13 +183,15 @@ class Simulation:
         events = self.mission.spec.events
         for i in due_events(events, self.fired, step, self.vehicle.cell):
             self.fired.add(i)
-            detail = apply_event(events[i], self.truth, self.vehicle)
-            self.log.events.append(EventRecord(step, events[i].kind, detail))
+            effect = apply_event(events[i], self.truth, self.vehicle)
+            self.log.events.append(EventRecord(step, events[i].kind, effect.detail, effect.data))
 
     # ------------------------------------------------------------------ results
     def _finish(self, step: int) -> None:
         log, ex, v = self.log, self.executive, self.vehicle
         log.steps = step
+        log.max_steps = self.mission.spec.max_steps
+        log.surfaced = v.cell[2] == 0
         log.replans = list(ex.replans)
         log.plan = log.plan or ex.plan.describe()
         log.final_plan = ex.plan.describe()
@@ -180,18 +212,49 @@ class Simulation:
             log.whale = self._whale_summary()
 
     def _outcome(self, step: int) -> tuple[str, str]:
-        ex, v = self.executive, self.vehicle
+        """The outcome and its reason. A run ends safely at the surface; one that ends
+        below it says why (battery, no way up, the surfacing allowance), and a mission
+        that did its task but could not surface is failed, not completed."""
+        v = self.vehicle
         if v.battery_wh <= 0.0:
-            return "failed", f"battery exhausted at step {step}, at {list(v.cell)}"
+            before = f" ({self.executive.status.reason})" if self.executive.status.reason else ""
+            return "failed", f"battery exhausted at step {step}, at {list(v.cell)}{before}"
+        outcome, reason = self._task_outcome(step)
+        if v.cell[2] == 0:
+            return outcome, reason
+        if self.executive.ended:  # the executive's reason already says why it stopped
+            return ("failed" if outcome == "completed" else outcome), reason
+        if self.executive.timed_out:
+            reason += (
+                f"; the vehicle did not reach the surface in the {self.surfacing_allowance()} "
+                f"steps allowed after max_steps, it is at {list(v.cell)}"
+            )
+        else:
+            reason += f"; the run ended below the surface, at {list(v.cell)}"
+        return ("failed" if outcome == "completed" else outcome), reason
+
+    def _task_outcome(self, step: int) -> tuple[str, str]:
+        """What became of the task, and the reason; it names max_steps when that ended it."""
+        outcome, reason = self._task_result(step)
+        if self.executive.timed_out and "max_steps" not in reason:
+            reason += f"; max_steps ({self.mission.spec.max_steps}) reached while surfacing"
+        return outcome, reason
+
+    def _task_result(self, step: int) -> tuple[str, str]:
+        ex = self.executive
         if ex.status.outcome is not None:
             return ex.status.outcome, ex.status.reason
-        if self.mission.pipeline is not None:
-            if ex.pipeline_done and ex.current is None:
-                return "completed", "pipeline inspected from the entrance to the end; surfaced"
-            if step >= self.mission.spec.max_steps:
-                return "failed", f"max_steps ({step}) reached before the pipeline's end"
-            return "failed", "the plan ended before the pipeline's end was reached"
-        return self._whale_outcome(step)
+        if self.mission.pipeline is None:
+            return self._whale_outcome(step)
+        max_steps = f"max_steps ({self.mission.spec.max_steps}) reached"
+        if ex.pipeline_done:
+            reason = "pipeline inspected from the entrance to the end; surfaced"
+            return "completed", reason + (
+                f"; {max_steps} during the final surface" if ex.timed_out else ""
+            )
+        if ex.timed_out:
+            return "failed", f"{max_steps} before the pipeline's end"
+        return "failed", "the plan ended before the pipeline's end was reached"
 
     def _whale_outcome(self, step: int) -> tuple[str, str]:
         w = self.executive.whale
@@ -240,35 +303,41 @@ class Simulation:
         }
 
     def final_scene(self) -> SceneInfo:
-        """The scene as it ended: currents and obstacles that appeared during the run too."""
+        """The scene as it ended: currents and obstacles that appeared during the run too,
+        each with the step it appeared (see SceneInfo)."""
         scene = self._scene()
-        scene.currents = [
-            {
-                "lo": list(c.lo),
-                "hi": list(c.hi),
-                "direction": list(c.direction),
-                "strength": c.strength,
-                "name": c.name,
-            }
-            for c in self.truth.currents
-        ]
+        for e in self.log.events:
+            if e.kind == "current_appears":
+                scene.currents.append({**e.data["current"], "step": e.step})
+            elif e.kind == "obstacle_appears":
+                scene.obstacle_boxes.append({**e.data, "step": e.step})
         scene.obstacles = sorted(self.truth.blocked)
         return scene
 
     def _scene(self) -> SceneInfo:
+        """The scene at the start: charted obstacles and the currents there from the start."""
         m = self.mission
         spec = m.spec
         area = None
         if m.kind == "whale_tracking":
             a = spec.mission.area  # type: ignore[union-attr]
             area = (a.lo, a.hi)
+        currents = [
+            {**current_fields(current_from_spec(c)), "step": None} for c in spec.currents
+        ]
+        boxes = [
+            {"lo": list(b.lo), "hi": list(b.hi), "except": [], "step": None}
+            for b in spec.world.obstacles
+        ]
         return SceneInfo(
             size=spec.world.size,
             start=spec.world.start,
             pipeline=m.pipeline.cells if m.pipeline else [],
-            currents=[],
+            currents=currents,
             obstacles=sorted(self.truth.blocked),
             area=area,
+            start_heading=spec.world.start_heading,
+            obstacle_boxes=boxes,
         )
 
 

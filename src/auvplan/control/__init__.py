@@ -1,0 +1,1 @@
+"""Guidance and control: how the vehicle gets where a primitive wants it."""
