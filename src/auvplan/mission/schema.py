@@ -1,13 +1,19 @@
 """The mission file schema (YAML), validated with pydantic.
 
-Every model forbids unknown keys. `load_mission` turns any problem (a YAML syntax error, an
-unknown key, a wrong type, a point outside the world, an impossible combination) into one
-:class:`MissionError` whose message names the field path and the value. The reference is
-docs/missions.md; `auvplan schema` prints the JSON Schema generated from these models.
+Every model forbids unknown keys, and every number has a finite range that makes physical
+sense (no float is NaN or infinite, no boolean passes as a number); each range is in the
+field's description, so `auvplan schema` shows it. `load_mission_file` reads a file within
+bounds (its size, its nesting depth, the values its aliases expand to) and turns any problem
+(an unreadable or non-UTF-8 file, a YAML syntax error, an unknown key, a wrong type, a value
+out of range, a point outside the world, an impossible combination) into one
+:class:`MissionError` whose message names the field path (or the line) and the value; the
+value is cut short and the list of problems capped. The reference is docs/missions.md.
 """
 
 from __future__ import annotations
 
+import itertools
+import reprlib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -25,12 +31,31 @@ from pydantic import (
 
 from auvplan.errors import AuvplanError
 
-Coordinate = Annotated[int, Strict()]  # no booleans, no strings
+# ------------------------------------------------------------------ limits
+MAX_FILE_BYTES = 1 << 20  # 1 MiB: a mission file is a few kB of YAML
+MAX_DEPTH = 64  # mappings and lists nested in each other (the schema needs 6)
+MAX_VALUES = 100_000  # values in a file, an alias counted as all the values it stands for
+MAX_INT_CHARS = 100  # characters of one integer in a file
+MAX_STEPS = 1_000_000  # any count of steps (115 days of 10 s steps)
+MAX_COORDINATE = 10_000  # |coordinate| of a cell (the geometry check wants it in the world)
+MAX_POINTS = 10_000  # waypoints of a pipeline or a whale path; primitives of a plan
+MAX_ITEMS = 1_000  # obstacles, currents, events
+MAX_PATH_CELLS = 100_000  # cells along a pipeline, or along a whale's path
+MAX_OBSTACLE_CELLS = 200_000  # cells blocked by all obstacles, charted and appearing
+MAX_REWARD = 1e6  # |value| of one reward term
+SHOW_PROBLEMS = 20  # problems listed in one message; the rest are counted
+SHOW_CHARS = 100  # characters of a value quoted in a message
+
+Coordinate = Annotated[int, Strict(), Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
 Point = tuple[Coordinate, Coordinate, Coordinate]
 Heading = Literal["N", "E", "S", "W"]
 Direction = Literal["+x", "-x", "+y", "-y", "up", "down"]
-Probability = Annotated[float, Field(ge=0.0, le=1.0)]
-Positive = Annotated[float, Field(gt=0.0)]
+Int = Annotated[int, Strict()]  # no booleans, floats or strings
+Real = Annotated[float, Strict()]  # an int or a float; no booleans or strings
+Probability = Annotated[float, Strict(), Field(ge=0.0, le=1.0)]
+Reward = Annotated[float, Strict(), Field(ge=-MAX_REWARD, le=MAX_REWARD)]
+Steps = Annotated[int, Strict(), Field(ge=1, le=MAX_STEPS)]
+CapabilityName = Annotated[str, Field(min_length=1, max_length=100)]
 
 
 class MissionError(AuvplanError):
@@ -38,14 +63,18 @@ class MissionError(AuvplanError):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+_REWARD_RANGE = "; in [-1e6, 1e6]"
+_STEPS_RANGE = f"; an int in [1, {MAX_STEPS:,}]"
 
 
 class Box(_Strict):
     """An inclusive box of cells, lo..hi on each axis."""
 
-    lo: Point
-    hi: Point
+    lo: Point = Field(description="the low corner, a cell inside the world")
+    hi: Point = Field(description="the high corner, a cell inside the world, >= lo")
 
     @model_validator(mode="after")
     def _ordered(self) -> Box:
@@ -54,22 +83,42 @@ class Box(_Strict):
                 raise ValueError(f"lo {list(self.lo)} must not exceed hi {list(self.hi)}")
         return self
 
+    @property
+    def volume(self) -> int:
+        """The number of cells in the box."""
+        return (
+            (self.hi[0] - self.lo[0] + 1)
+            * (self.hi[1] - self.lo[1] + 1)
+            * (self.hi[2] - self.lo[2] + 1)
+        )
+
 
 class World(_Strict):
-    size: Point = (30, 30, 30)
-    start: Point = (2, 2, 0)
+    size: Point = Field(
+        default=(30, 30, 30), description="cells along x, y, z; each side in [2, 500]"
+    )
+    start: Point = Field(
+        default=(2, 2, 0), description="the vehicle's start cell, inside the world"
+    )
     start_heading: Heading = "E"
-    obstacles: list[Box] = Field(default_factory=list, description="charted obstacles, known")
+    obstacles: list[Box] = Field(
+        default_factory=list,
+        max_length=MAX_ITEMS,
+        description=f"charted obstacles, known; at most {MAX_ITEMS:,}, and all obstacles "
+        f"together block at most {MAX_OBSTACLE_CELLS:,} cells",
+    )
 
 
 class CameraSpec(_Strict):
-    range: Positive = 6.0
-    fov_deg: Annotated[float, Field(gt=0.0, le=360.0)] = 120.0
-    detection_prob: Probability = 1.0
+    range: Real = Field(
+        default=6.0, gt=0.0, le=1000.0, description="cells, Euclidean; in (0, 1000]"
+    )
+    fov_deg: Real = Field(default=120.0, gt=0.0, le=360.0, description="degrees; in (0, 360]")
+    detection_prob: Probability = Field(default=1.0, description="per step in view; in [0, 1]")
 
 
 class SonarSpec(_Strict):
-    range: Annotated[int, Field(ge=1, le=50)] = 4
+    range: Int = Field(default=4, ge=1, le=50, description="cells, Chebyshev; an int in [1, 50]")
 
 
 class Sensors(_Strict):
@@ -78,73 +127,123 @@ class Sensors(_Strict):
 
 
 class EnergySpec(_Strict):
-    thruster_power_w: Positive = 1000.0
-    hotel_power_w: Annotated[float, Field(ge=0.0)] = 200.0
-    step_seconds: Positive = 10.0
+    thruster_power_w: Real = Field(default=1000.0, gt=0.0, le=1e5, description="W; in (0, 1e5]")
+    hotel_power_w: Real = Field(default=200.0, ge=0.0, le=1e5, description="W; in [0, 1e5]")
+    step_seconds: Real = Field(default=10.0, gt=0.0, le=3600.0, description="s; in (0, 3600]")
 
 
 class VehicleSpec(_Strict):
-    battery_wh: Positive = 1500.0
-    reserve_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.1
+    battery_wh: Real = Field(
+        default=1500.0, gt=0.0, le=1e6, description="capacity, Wh; in (0, 1e6]"
+    )
+    reserve_fraction: Real = Field(
+        default=0.1, ge=0.0, lt=1.0, description="part of the capacity kept in reserve; in [0, 1)"
+    )
     energy: EnergySpec = Field(default_factory=EnergySpec)
     sensors: Sensors = Field(default_factory=Sensors)
-    extra_capabilities: list[str] = Field(default_factory=list)
+    extra_capabilities: list[CapabilityName] = Field(
+        default_factory=list,
+        max_length=100,
+        description="further named capabilities; at most 100 names of 1 to 100 characters",
+    )
 
 
 class PipelineRewards(_Strict):
     """Thesis 5.2 values; see docs/missions.md for how they enter the MDP."""
 
-    entrance: float = 10.0
-    tracking: float = 1.0
-    drift_1: float = 0.5
-    drift_2: float = 0.25
-    lost: float = -2.0
-    completion: float = 100.0
-    energy_per_wh: Annotated[float, Field(ge=0.0)] = 0.03
+    entrance: Reward = Field(
+        default=10.0, description="on reaching the entrance point" + _REWARD_RANGE
+    )
+    tracking: Reward = Field(
+        default=1.0, description="per cell inspected on the pipeline" + _REWARD_RANGE
+    )
+    drift_1: Reward = Field(
+        default=0.5, description="per cell inspected 1 cell off" + _REWARD_RANGE
+    )
+    drift_2: Reward = Field(
+        default=0.25, description="per cell inspected 2 cells off" + _REWARD_RANGE
+    )
+    lost: Reward = Field(
+        default=-2.0, description="per step the sensor cannot see the pipeline" + _REWARD_RANGE
+    )
+    completion: Reward = Field(
+        default=100.0, description="on completing the last leg" + _REWARD_RANGE
+    )
+    energy_per_wh: Real = Field(default=0.03, ge=0.0, le=MAX_REWARD, description="in [0, 1e6]")
 
 
 class SonarRewards(_Strict):
     """What tracking with the imaging sonar earns per cell: a coarser image, lower value."""
 
-    tracking: float = 0.5
-    drift_1: float = 0.4
-    drift_2: float = 0.25
-    drift_3: float = 0.1
+    tracking: Reward = Field(default=0.5, description="on the pipeline" + _REWARD_RANGE)
+    drift_1: Reward = Field(default=0.4, description="1 cell off" + _REWARD_RANGE)
+    drift_2: Reward = Field(default=0.25, description="2 cells off" + _REWARD_RANGE)
+    drift_3: Reward = Field(default=0.1, description="3 cells off" + _REWARD_RANGE)
 
 
 class PipelineMission(_Strict):
     type: Literal["pipeline_tracking"]
-    pipeline: list[Point] = Field(min_length=2)
+    pipeline: list[Point] = Field(
+        min_length=2,
+        max_length=MAX_POINTS,
+        description=f"waypoints, 2 to {MAX_POINTS:,}; at most {MAX_PATH_CELLS:,} cells long",
+    )
     rewards: PipelineRewards = Field(default_factory=PipelineRewards)
     sonar_rewards: SonarRewards = Field(default_factory=SonarRewards)
 
 
 class WhaleSpec(_Strict):
-    path: list[Point] = Field(min_length=2)
-    speed: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
+    path: list[Point] = Field(
+        min_length=2,
+        max_length=MAX_POINTS,
+        description=f"waypoints, 2 to {MAX_POINTS:,}; at most {MAX_PATH_CELLS:,} cells long",
+    )
+    speed: Real = Field(default=0.5, gt=0.0, le=1.0, description="cells per step; in (0, 1]")
     loop: bool = True
-    start_step: Annotated[int, Field(ge=0)] = 0
+    start_step: Int = Field(
+        default=0, ge=0, le=MAX_STEPS, description=f"an int in [0, {MAX_STEPS:,}]"
+    )
 
 
 class WhaleRewards(_Strict):
-    standoff: float = 1.0
-    too_close: float = -2.0
-    collision: float = -20.0
-    far: float = -0.5
-    out_of_view: float = -0.5
-    energy_per_wh: Annotated[float, Field(ge=0.0)] = 0.03
+    standoff: Reward = Field(
+        default=1.0, description="per step in the band, the whale in view" + _REWARD_RANGE
+    )
+    too_close: Reward = Field(
+        default=-2.0, description="per step closer than the band" + _REWARD_RANGE
+    )
+    collision: Reward = Field(
+        default=-20.0, description="a step into the whale's cell" + _REWARD_RANGE
+    )
+    far: Reward = Field(
+        default=-0.5, description="per step and cell beyond the band" + _REWARD_RANGE
+    )
+    out_of_view: Reward = Field(
+        default=-0.5, description="per step in the band, the whale out of view" + _REWARD_RANGE
+    )
+    energy_per_wh: Real = Field(default=0.03, ge=0.0, le=MAX_REWARD, description="in [0, 1e6]")
 
 
 class WhaleMission(_Strict):
     type: Literal["whale_tracking"]
     whale: WhaleSpec
     area: Box
-    window: Annotated[int, Field(ge=3, le=12)] = 6
-    standoff: tuple[int, int] = (2, 3)
-    track_timeout: Annotated[int, Field(ge=1)] = 8
-    wait_timeout: Annotated[int, Field(ge=1)] = 80
-    min_tracking_steps: Annotated[int, Field(ge=1)] = 30
-    follow_steps: Annotated[int, Field(ge=1)] = 120
+    window: Int = Field(default=6, ge=3, le=12, description="cells; an int in [3, 12]")
+    standoff: tuple[Int, Int] = Field(
+        default=(2, 3), description="[min, max] cells, 1 <= min <= max < window"
+    )
+    track_timeout: Steps = Field(
+        default=8, description="steps unseen before the track is lost" + _STEPS_RANGE
+    )
+    wait_timeout: Steps = Field(
+        default=80, description="steps waitForTarget waits at most" + _STEPS_RANGE
+    )
+    min_tracking_steps: Steps = Field(
+        default=30, description="steps of following that complete the mission" + _STEPS_RANGE
+    )
+    follow_steps: Steps = Field(
+        default=120, description="steps followTarget follows" + _STEPS_RANGE
+    )
     rewards: WhaleRewards = Field(default_factory=WhaleRewards)
 
     @field_validator("standoff")
@@ -159,12 +258,16 @@ class WhaleMission(_Strict):
 
 class CurrentSpec(Box):
     direction: Direction
-    strength: Probability
-    name: str = "current"
+    strength: Probability = Field(description="push probability per step; in [0, 1]")
+    name: str = Field(
+        default="current", max_length=200, description="a label; at most 200 characters"
+    )
 
 
 class _EventBase(_Strict):
-    at_step: Annotated[int, Field(ge=0)] | None = None
+    at_step: Int | None = Field(
+        default=None, ge=0, le=MAX_STEPS, description="an int in [0, max_steps)"
+    )
     on_enter: Box | None = None
 
     @model_validator(mode="after")
@@ -186,12 +289,14 @@ class ObstacleAppears(_EventBase):
 
 class SensorFails(_EventBase):
     kind: Literal["camera_fails", "sonar_fails", "capability_fails"]
-    capability: str | None = None
+    capability: CapabilityName | None = Field(
+        default=None, description="capability_fails: its name, 1 to 100 characters"
+    )
 
 
 class BatteryDrops(_EventBase):
     kind: Literal["battery_drops"]
-    to_wh: Annotated[float, Field(ge=0.0)]
+    to_wh: Real = Field(ge=0.0, le=1e6, description="Wh; in [0, vehicle.battery_wh]")
 
 
 Event = Annotated[
@@ -216,13 +321,15 @@ class PrimitiveSpec(_Strict):
         "stopVehicle",
         "alarm",
     ]
-    x: int | None = None
-    y: int | None = None
-    z: int | None = None
+    x: Coordinate | None = Field(default=None, description="a cell coordinate inside the world")
+    y: Coordinate | None = Field(default=None, description="a cell coordinate inside the world")
+    z: Coordinate | None = Field(default=None, description="a cell coordinate inside the world")
     heading: Heading | None = None
-    to_index: int | None = None
+    to_index: Int | None = Field(
+        default=None, ge=0, le=MAX_PATH_CELLS, description="a pipeline cell index, from 0"
+    )
     sensor: Literal["camera", "imaging_sonar"] | None = None
-    steps: Annotated[int, Field(ge=1)] | None = None
+    steps: Steps | None = Field(default=None, description=f"an int in [1, {MAX_STEPS:,}]")
 
 
 Algorithm = Literal[
@@ -237,56 +344,100 @@ Algorithm = Literal[
 
 class AdapterSpec(_Strict):
     algorithm: Algorithm = "value_iteration"
-    gamma: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.98
-    epsilon: Positive = 1e-3
-    max_iter: Annotated[int, Field(ge=1)] = 10_000
-    learning_steps: Annotated[int, Field(ge=1)] = 2_000_000
-    planning_steps: Annotated[int, Field(ge=1)] = 10
-    max_plan_steps: Annotated[int, Field(ge=1)] = 400
-    replan: bool = True
-    patience: Annotated[int, Field(ge=1)] = 6
-    current_spread: Annotated[int, Field(ge=0, le=10)] = 3
-    planning_margin: Annotated[int, Field(ge=1)] | None = 6
-    time_budget_s: Annotated[float, Field(gt=0.0, le=3600.0)] = Field(
-        10.0,
-        description="wall-clock seconds one adapter call may take; when it runs out the "
-        "adapter uses the best plan found so far, or reports that it has none",
+    gamma: Real = Field(default=0.98, gt=0.0, le=0.9999, description="discount; in (0, 0.9999]")
+    epsilon: Real = Field(default=1e-3, ge=1e-9, le=1e3, description="tolerance; in [1e-9, 1e3]")
+    max_iter: Int = Field(
+        default=10_000, ge=1, le=1_000_000, description="an int in [1, 1,000,000]"
     )
-    memory_limit_mb: Annotated[float, Field(ge=16.0, le=65536.0)] = Field(
-        4096.0,
+    learning_steps: Int = Field(
+        default=2_000_000, ge=1, le=1_000_000_000, description="an int in [1, 1,000,000,000]"
+    )
+    planning_steps: Int = Field(default=10, ge=1, le=1000, description="an int in [1, 1000]")
+    max_plan_steps: Steps = Field(default=400, description="longest plan, steps" + _STEPS_RANGE)
+    replan: bool = True
+    patience: Steps = Field(
+        default=6, description="steps steering back without the replanner" + _STEPS_RANGE
+    )
+    current_spread: Int = Field(default=3, ge=0, le=10, description="cells; an int in [0, 10]")
+    planning_margin: Int | None = Field(
+        default=6, ge=1, le=500, description="cells; an int in [1, 500], or null: the whole grid"
+    )
+    time_budget_s: Real = Field(
+        default=10.0,
+        gt=0.0,
+        le=3600.0,
+        description="wall-clock seconds one adapter call may take; when it runs out the "
+        "adapter uses the best plan found so far, or reports that it has none; in (0, 3600]",
+    )
+    memory_limit_mb: Real = Field(
+        default=4096.0,
+        ge=16.0,
+        le=65536.0,
         description="the most memory (MB) one planning model may take; a larger model is "
-        "planned in a smaller region, or refused with a message naming this setting",
+        "planned in a smaller region, or refused with a message naming this setting; "
+        "in [16, 65536]",
     )
 
 
 class MissionFile(_Strict):
-    name: str
-    description: str = ""
-    seed: Annotated[int, Field(ge=0)] = 0
-    max_steps: Annotated[int, Field(ge=1)] = 600
+    name: str = Field(min_length=1, max_length=200, description="1 to 200 characters")
+    description: str = Field(default="", max_length=10_000, description="at most 10,000 characters")
+    seed: Int = Field(default=0, ge=0, le=2**32 - 1, description="an int in [0, 2**32 - 1]")
+    max_steps: Steps = Field(
+        default=600, description="the run stops after this many steps" + _STEPS_RANGE
+    )
     world: World = Field(default_factory=World)
     vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
     mission: PipelineMission | WhaleMission = Field(discriminator="type")
-    currents: list[CurrentSpec] = Field(default_factory=list)
-    plan: Literal["auto"] | list[PrimitiveSpec] = "auto"
-    events: list[Event] = Field(default_factory=list)
+    currents: list[CurrentSpec] = Field(
+        default_factory=list, max_length=MAX_ITEMS, description=f"at most {MAX_ITEMS:,}"
+    )
+    plan: Literal["auto"] | Annotated[list[PrimitiveSpec], Field(max_length=MAX_POINTS)] = Field(
+        default="auto", description=f"'auto', or at most {MAX_POINTS:,} primitives"
+    )
+    events: list[Event] = Field(
+        default_factory=list, max_length=MAX_ITEMS, description=f"at most {MAX_ITEMS:,}"
+    )
     adapter: AdapterSpec = Field(default_factory=AdapterSpec)
 
 
-# --------------------------------------------------------------------- loading
+# --------------------------------------------------------------------- messages
+_SHOW = reprlib.Repr()
+_SHOW.maxstring = _SHOW.maxother = _SHOW.maxlong = SHOW_CHARS
+_SHOW.maxlist = _SHOW.maxtuple = _SHOW.maxdict = _SHOW.maxset = 6
+_SHOW.maxlevel = 3
+
+
+def _show(value: Any) -> str:
+    """A value as a message quotes it: its repr, bounded (nesting, items, characters)."""
+    return _cut(_SHOW.repr(value))
+
+
+def _cut(text: str, limit: int = SHOW_CHARS) -> str:
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _join(source: str, problems: list[str]) -> str:
+    """One line per problem, each starting with the source; past SHOW_PROBLEMS, a count."""
+    lines = [f"{source}: {p}" for p in problems[:SHOW_PROBLEMS]]
+    if len(problems) > SHOW_PROBLEMS:
+        lines.append(f"{source}: ... and {len(problems) - SHOW_PROBLEMS} more problems")
+    return "\n".join(lines)
+
+
 def _path(loc: tuple[Any, ...]) -> str:
     out = ""
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
         else:
-            out += ("." if out else "") + str(part)
+            out += ("." if out else "") + _cut(str(part), 60)
     return out or "(top level)"
 
 
 def _format_validation(err: ValidationError, source: str) -> str:
-    lines = []
-    for e in _relevant(err.errors()):
+    problems = []
+    for e in _relevant(err.errors(include_url=False)):
         loc = e["loc"]
         last_is_key = e.get("type") == "extra_forbidden"  # an unknown key named like a tag
         loc = tuple(
@@ -295,10 +446,10 @@ def _format_validation(err: ValidationError, source: str) -> str:
             if not (p in _UNION_TAGS and not (last_is_key and i == len(loc) - 1))
         )
         value = e.get("input")
-        shown = "" if isinstance(value, dict) else f" (got {value!r})"
-        msg = e["msg"].removeprefix("Value error, ")
-        lines.append(f"{source}: {_path(loc)}: {msg}{shown}")
-    return "\n".join(lines)
+        shown = "" if isinstance(value, dict) else f" (got {_show(value)})"
+        msg = _cut(e["msg"].removeprefix("Value error, "), 300)
+        problems.append(f"{_path(loc)}: {msg}{shown}")
+    return _join(source, problems)
 
 
 def _relevant(errors: list[Any]) -> list[Any]:
@@ -346,7 +497,7 @@ def parse_mission(data: Any, source: str = "mission") -> MissionFile:
     if data is None:
         raise MissionError(f"{source}: the mission file is empty")
     if not isinstance(data, dict):
-        kind = "a list" if isinstance(data, list) else f"a single value ({data!r})"
+        kind = "a list" if isinstance(data, list) else f"a single value ({_show(data)})"
         raise MissionError(f"{source}: a mission file must be a mapping of fields, got {kind}")
     try:
         mission = MissionFile.model_validate(data)
@@ -356,37 +507,184 @@ def parse_mission(data: Any, source: str = "mission") -> MissionFile:
     return mission
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """YAML's safe loader, refusing a key given twice in one mapping."""
+# --------------------------------------------------------------------- reading YAML
+class _Refused(yaml.MarkedYAMLError):
+    """Valid YAML that a mission file may not hold; problem_mark says where."""
+
+    def __init__(self, problem: str, mark: Any) -> None:
+        super().__init__(problem=problem, problem_mark=mark)
+
+
+_MERGE = "tag:yaml.org,2002:merge"
+
+
+class _MissionLoader(yaml.SafeLoader):
+    """YAML's safe loader, bounded: nesting at most MAX_DEPTH deep, at most MAX_VALUES
+    values (an alias counts as all it stands for, so an alias bomb is refused before it
+    grows), no alias inside its own anchor, keys that are names and given once, no tags
+    but YAML's own, no integer beyond MAX_INT_CHARS characters, no scalar Python cannot
+    read (a date like 2024-02-30). Each refusal is a YAML error with the line."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._depth = 0
+        self._values = 0
+        self._sizes: dict[yaml.Node, tuple[int, int]] = {}  # collection -> (values, height)
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        mark = self.peek_event().start_mark
+        node: Any
+        if self.check_event(yaml.AliasEvent):
+            node = super().compose_node(parent, index)
+            self._expand(node, mark)
+            return node
+        self._depth += 1
+        if self._depth > MAX_DEPTH:
+            raise _Refused(f"the file nests deeper than {MAX_DEPTH} levels", mark)
+        node = super().compose_node(parent, index)
+        self._depth -= 1
+        self._count(1, mark)
+        if not isinstance(node, yaml.ScalarNode):
+            self._sizes[node] = self._measure(node)
+        return node
+
+    def _measure(self, node: Any) -> tuple[int, int]:
+        if isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        else:
+            children = node.value
+        sizes = [self._sizes.get(c, (1, 1)) for c in children]
+        return 1 + sum(s[0] for s in sizes), 1 + max((s[1] for s in sizes), default=0)
+
+    def _expand(self, node: Any, mark: Any) -> None:
+        if isinstance(node, yaml.ScalarNode):
+            values, height = 1, 1
+        elif node in self._sizes:
+            values, height = self._sizes[node]
+        else:
+            raise _Refused("the alias refers to the anchor it is inside of", mark)
+        if self._depth + height > MAX_DEPTH:
+            raise _Refused(f"the alias nests the file deeper than {MAX_DEPTH} levels", mark)
+        self._count(values, mark, alias=True)
+
+    def _count(self, n: int, mark: Any, alias: bool = False) -> None:
+        self._values += n
+        if self._values > MAX_VALUES:
+            what = "aliases expand the file to" if alias else "the file holds"
+            raise _Refused(f"{what} more than {MAX_VALUES:,} values", mark)
+
+    def construct_object(self, node: Any, deep: bool = False) -> Any:
+        try:
+            return super().construct_object(node, deep=deep)
+        except yaml.YAMLError:
+            raise
+        except (ValueError, TypeError, KeyError, AttributeError, OverflowError):
+            raise _Refused(
+                f"cannot read {_show(node.value)} as {_tag(node.tag)}", node.start_mark
+            ) from None
 
     def construct_mapping(self, node: Any, deep: bool = False) -> dict[Any, Any]:
-        seen: set[Any] = set()
+        seen: set[str] = set()
         for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"key {key!r} is given twice", key_node.start_mark
-                )
-            seen.add(key)
+            if key_node.tag != _MERGE:
+                key = self._key(key_node, deep)
+                if key in seen:
+                    raise _Refused(f"key {_show(key)} is given twice", key_node.start_mark)
+                seen.add(key)
+        self.flatten_mapping(node)  # merge keys (<<) first, then the keys of what they merged
+        for key_node, _ in node.value:
+            self._key(key_node, deep)
         return super().construct_mapping(node, deep=deep)
+
+    def _key(self, key_node: Any, deep: bool) -> str:
+        if not isinstance(key_node, yaml.ScalarNode):
+            raise _Refused("a key must be a name, not a list or a mapping", key_node.start_mark)
+        key = self.construct_object(key_node, deep=deep)
+        if not isinstance(key, str):
+            raise _Refused(
+                f"key {_show(key_node.value)} reads as {type(key).__name__} {_show(key)}, not "
+                "as a name; quote it",
+                key_node.start_mark,
+            )
+        return key
+
+
+def _tag(tag: str) -> str:
+    return _cut(tag.replace("tag:yaml.org,2002:", "!!"), 60)
+
+
+def _refuse_tag(loader: yaml.SafeLoader, node: Any) -> Any:
+    raise _Refused(
+        f"the tag {_tag(node.tag)} is not allowed: a mission file holds plain data "
+        "(mappings, lists, strings, numbers, booleans)",
+        node.start_mark,
+    )
+
+
+def _construct_int(loader: yaml.SafeLoader, node: Any) -> Any:
+    if len(node.value) > MAX_INT_CHARS:
+        raise _Refused(
+            f"an integer of {len(node.value):,} characters (at most {MAX_INT_CHARS})",
+            node.start_mark,
+        )
+    return loader.construct_yaml_int(node)
+
+
+_MissionLoader.add_constructor(None, _refuse_tag)
+_MissionLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+
+
+def _read_text(p: Path) -> str:
+    """The file's text: at most MAX_FILE_BYTES bytes of UTF-8."""
+    try:
+        with p.open("rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise MissionError(f"{p}: cannot read mission file ({exc.strerror or exc})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise MissionError(
+            f"{p}: the file is larger than {MAX_FILE_BYTES:,} bytes (1 MiB), the most a "
+            "mission file may be"
+        )
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        column = exc.start - raw.rfind(b"\n", 0, exc.start)
+        raise MissionError(
+            f"{p}: line {line}, column {column}: the file is not UTF-8 text (byte "
+            f"0x{raw[exc.start]:02x} cannot be decoded)"
+        ) from None
+
+
+def _yaml_message(exc: yaml.YAMLError, text: str) -> str:
+    if isinstance(exc, yaml.reader.ReaderError):
+        line = text.count("\n", 0, exc.position) + 1
+        column = exc.position - text.rfind("\n", 0, exc.position)
+        return (
+            f"invalid YAML at line {line}, column {column}: unacceptable character "
+            f"#x{exc.character:04x} ({exc.reason})"
+        )
+    mark = getattr(exc, "problem_mark", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    problem = _cut(str(getattr(exc, "problem", None) or exc), 300)
+    if isinstance(exc, _Refused):
+        return f"{where}: {problem}"
+    return f"invalid YAML{' at ' + where if where else ''}: {problem}"
 
 
 def load_mission_file(path: str | Path) -> MissionFile:
     """Read and validate a YAML mission file."""
     p = Path(path)
+    text = _read_text(p)
     try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MissionError(f"{p}: cannot read mission file ({exc.strerror})") from None
-    try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)
+        data = yaml.load(text, Loader=_MissionLoader)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise MissionError(f"{p}: invalid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+        raise MissionError(f"{p}: {_yaml_message(exc, text)}") from None
     return parse_mission(data, str(p))
 
 
+# --------------------------------------------------------------------- cross-field checks
 def _check_geometry(m: MissionFile, source: str) -> None:
     """Cross-field checks pydantic cannot express per field: points inside the world, etc."""
     size = m.world.size
@@ -404,28 +702,51 @@ def _check_geometry(m: MissionFile, source: str) -> None:
     for i, ob in enumerate(m.world.obstacles):
         inside(ob.lo, f"world.obstacles[{i}].lo")
         inside(ob.hi, f"world.obstacles[{i}].hi")
-        for name, point in [("world.start", m.world.start), *_key_points(m)]:
-            if all(ob.lo[a] <= point[a] <= ob.hi[a] for a in range(3)):
-                problems.append(f"{name}: point {list(point)} lies inside world.obstacles[{i}]")
+    _check_obstacles(m, problems)
     if isinstance(m.mission, PipelineMission):
         _check_pipeline(m.mission, inside, problems)
     else:
-        for i, p in enumerate(m.mission.whale.path):
-            inside(p, f"mission.whale.path[{i}]")
-        inside(m.mission.area.lo, "mission.area.lo")
-        inside(m.mission.area.hi, "mission.area.hi")
-        if m.vehicle.sensors.camera is None:
-            problems.append("vehicle.sensors.camera: whale tracking needs a camera (got null)")
+        _check_whale(m, inside, problems)
     for i, cur in enumerate(m.currents):
         inside(cur.lo, f"currents[{i}].lo")
         inside(cur.hi, f"currents[{i}].hi")
     for i, ev in enumerate(m.events):
         _check_event(ev, i, m, inside, problems)
     if isinstance(m.plan, list):
+        cells = _pipeline_cells(m.mission) if isinstance(m.mission, PipelineMission) else 0
         for i, prim in enumerate(m.plan):
-            _check_primitive(prim, f"plan[{i}]", m, problems)
+            _check_primitive(prim, f"plan[{i}]", m, cells, problems)
     if problems:
-        raise MissionError("\n".join(f"{source}: {p}" for p in problems))
+        raise MissionError(_join(source, problems))
+
+
+def _check_obstacles(m: MissionFile, problems: list[str]) -> None:
+    """All obstacles together block at most MAX_OBSTACLE_CELLS cells (the world model lists
+    each); no key point (the start, a pipeline waypoint) lies inside a charted obstacle."""
+    charted = sum(ob.volume for ob in m.world.obstacles)
+    appearing = sum(ev.obstacle.volume for ev in m.events if isinstance(ev, ObstacleAppears))
+    if charted > MAX_OBSTACLE_CELLS:
+        problems.append(
+            f"world.obstacles: they cover {charted:,} cells; at most {MAX_OBSTACLE_CELLS:,}"
+        )
+    elif charted + appearing > MAX_OBSTACLE_CELLS:
+        problems.append(
+            f"events: the obstacles that appear cover {appearing:,} cells, with the charted "
+            f"ones {charted + appearing:,}; at most {MAX_OBSTACLE_CELLS:,}"
+        )
+    if not m.world.obstacles:
+        return
+    import numpy as np  # here, so that importing the schema stays light
+
+    named = [("world.start", m.world.start), *_key_points(m)]
+    points = np.array([p for _, p in named])
+    first = np.full(len(named), -1)
+    for i in range(len(m.world.obstacles) - 1, -1, -1):  # the first obstacle wins
+        ob = m.world.obstacles[i]
+        first[np.all((points >= ob.lo) & (points <= ob.hi), axis=1)] = i
+    for (name, point), i in zip(named, first.tolist(), strict=True):
+        if i >= 0:
+            problems.append(f"{name}: point {list(point)} lies inside world.obstacles[{i}]")
 
 
 def _check_pipeline(mission: PipelineMission, inside: Any, problems: list[str]) -> None:
@@ -439,6 +760,35 @@ def _check_pipeline(mission: PipelineMission, inside: Any, problems: list[str]) 
                 f"mission.pipeline[{i}]: leg {list(pts[i - 1])} -> {list(pts[i])} must change "
                 "exactly one coordinate (pipeline legs are axis-aligned)"
             )
+    cells = _pipeline_cells(mission)
+    if cells > MAX_PATH_CELLS:
+        problems.append(f"mission.pipeline: {cells:,} cells long; at most {MAX_PATH_CELLS:,}")
+
+
+def _pipeline_cells(mission: PipelineMission) -> int:
+    """The pipeline's length in cells (its last cell index)."""
+    pts = mission.pipeline
+    return sum(max(abs(b[a] - c[a]) for a in range(3)) for c, b in itertools.pairwise(pts))
+
+
+def _check_whale(m: MissionFile, inside: Any, problems: list[str]) -> None:
+    assert isinstance(m.mission, WhaleMission)
+    whale = m.mission.whale
+    for i, p in enumerate(whale.path):
+        inside(p, f"mission.whale.path[{i}]")
+    inside(m.mission.area.lo, "mission.area.lo")
+    inside(m.mission.area.hi, "mission.area.hi")
+    if m.vehicle.sensors.camera is None:
+        problems.append("vehicle.sensors.camera: whale tracking needs a camera (got null)")
+    legs = list(itertools.pairwise(whale.path))
+    if whale.loop:
+        legs.append((whale.path[-1], whale.path[0]))
+    cells = sum(sum(abs(b[a] - c[a]) for a in range(3)) for c, b in legs)
+    if cells > MAX_PATH_CELLS:
+        problems.append(
+            f"mission.whale.path: {cells:,} cells long (with the way back when it loops); "
+            f"at most {MAX_PATH_CELLS:,}"
+        )
 
 
 def _check_event(ev: Any, i: int, m: MissionFile, inside: Any, problems: list[str]) -> None:
@@ -455,23 +805,26 @@ def _check_event(ev: Any, i: int, m: MissionFile, inside: Any, problems: list[st
         inside(ev.obstacle.lo, f"{where}.obstacle.lo")
         inside(ev.obstacle.hi, f"{where}.obstacle.hi")
     elif isinstance(ev, SensorFails):
-        if ev.kind == "capability_fails" and not ev.capability:
-            problems.append(f"{where}.capability: capability_fails needs the capability's name")
-        elif ev.kind == "capability_fails" and ev.capability not in capabilities(m):
-            problems.append(
-                f"{where}.capability: the vehicle has no capability {ev.capability!r} "
-                f"(it has: {', '.join(sorted(capabilities(m)))})"
-            )
-        if ev.kind == "camera_fails" and m.vehicle.sensors.camera is None:
-            problems.append(f"{where}: camera_fails, but vehicle.sensors.camera is not fitted")
-        if ev.kind == "sonar_fails" and m.vehicle.sensors.imaging_sonar is None:
-            problems.append(
-                f"{where}: sonar_fails, but vehicle.sensors.imaging_sonar is not fitted"
-            )
+        _check_sensor_event(ev, where, m, problems)
     elif isinstance(ev, BatteryDrops) and ev.to_wh > m.vehicle.battery_wh:
         problems.append(
             f"{where}.to_wh: {ev.to_wh} exceeds the battery capacity {m.vehicle.battery_wh}"
         )
+
+
+def _check_sensor_event(ev: SensorFails, where: str, m: MissionFile, problems: list[str]) -> None:
+    if ev.kind == "capability_fails" and not ev.capability:
+        problems.append(f"{where}.capability: capability_fails needs the capability's name")
+    elif ev.kind == "capability_fails" and ev.capability not in capabilities(m):
+        names = _cut(", ".join(sorted(capabilities(m))), 300)
+        problems.append(
+            f"{where}.capability: the vehicle has no capability {_show(ev.capability)} "
+            f"(it has: {names})"
+        )
+    if ev.kind == "camera_fails" and m.vehicle.sensors.camera is None:
+        problems.append(f"{where}: camera_fails, but vehicle.sensors.camera is not fitted")
+    if ev.kind == "sonar_fails" and m.vehicle.sensors.imaging_sonar is None:
+        problems.append(f"{where}: sonar_fails, but vehicle.sensors.imaging_sonar is not fitted")
 
 
 _PRIMITIVE_NEEDS = {
@@ -496,7 +849,9 @@ def _key_points(m: MissionFile) -> list[tuple[str, Point]]:
     return []
 
 
-def _check_primitive(prim: PrimitiveSpec, where: str, m: MissionFile, problems: list[str]) -> None:
+def _check_primitive(
+    prim: PrimitiveSpec, where: str, m: MissionFile, cells: int, problems: list[str]
+) -> None:
     size = m.world.size
     for name in _PRIMITIVE_NEEDS.get(prim.primitive, ()):
         if getattr(prim, name) is None:
@@ -510,12 +865,7 @@ def _check_primitive(prim: PrimitiveSpec, where: str, m: MissionFile, problems: 
         prim.primitive in _WHALE_ONLY and pipeline
     ):
         problems.append(f"{where}: {prim.primitive} does not belong in a {m.mission.type} mission")
-    if prim.to_index is not None and isinstance(m.mission, PipelineMission):
-        n = sum(
-            max(abs(b[a] - c[a]) for a in range(3))
-            for c, b in zip(m.mission.pipeline, m.mission.pipeline[1:], strict=False)
+    if prim.to_index is not None and pipeline and not 0 <= prim.to_index <= cells:
+        problems.append(
+            f"{where}.to_index: {prim.to_index} is not a pipeline cell index in [0, {cells}]"
         )
-        if not 0 <= prim.to_index <= n:
-            problems.append(
-                f"{where}.to_index: {prim.to_index} is not a pipeline cell index in [0, {n}]"
-            )
