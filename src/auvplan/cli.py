@@ -183,7 +183,9 @@ def run(
         if html_file is not None:
             written.append(_write_html(log, html_file))
     if json_output:
-        sys.stdout.write(json.dumps(data) + "\n")
+        from auvplan.report import json_text
+
+        sys.stdout.write(json_text(data) + "\n")
         sys.stdout.flush()
         if written and not quiet:
             for p in written:
@@ -194,13 +196,13 @@ def run(
 
 
 def _write_run(log: RunLog, data: dict[str, Any], out: Path) -> list[Path]:
-    from auvplan.report import atomic_write_text
+    from auvplan.report import atomic_write_text, json_text
     from auvplan.report.figures import plot_run
 
     stem = _file_stem(log.scenario)
     png = plot_run(log, out / f"{stem}.png", top_view=True)
     js = out / f"{stem}.json"
-    atomic_write_text(js, json.dumps(data, indent=2) + "\n")
+    atomic_write_text(js, json_text(data, indent=2) + "\n")
     return [png, js]
 
 
@@ -449,7 +451,7 @@ def schema() -> None:
     """Print the JSON Schema of the mission file."""
     from auvplan.mission.schema import MissionFile
 
-    typer.echo(json.dumps(MissionFile.model_json_schema(), indent=2))
+    typer.echo(json.dumps(MissionFile.model_json_schema(), indent=2, allow_nan=False))
 
 
 ros_cli.register(app)

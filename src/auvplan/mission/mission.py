@@ -152,6 +152,13 @@ def bundled_scenarios() -> dict[str, Path]:
     return {p.stem: p for p in sorted(_scenario_dir().glob("*.yaml"))}
 
 
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except (OSError, ValueError):  # a name too long for a path, a NUL byte in it
+        return False
+
+
 def load_mission(name_or_path: str | Path) -> Mission:
     """Load a bundled scenario by name, or a mission file by path."""
     text = str(name_or_path)
@@ -160,7 +167,7 @@ def load_mission(name_or_path: str | Path) -> Mission:
         path = scenarios[text]
     else:
         path = Path(text)
-        if not path.exists():
+        if not _exists(path):
             names = ", ".join(scenarios)
             raise MissionError(
                 f"'{text}' is neither a bundled scenario ({names}) nor an existing file"

@@ -6,17 +6,21 @@ stays light.
 
 Every file is written atomically: to a temporary file in the target's directory, then moved
 over the target with :func:`os.replace`, so an interrupted run leaves no half-written file.
+Every JSON text is strict JSON (:func:`json_text`): a float that is not finite is null.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_path", "atomic_write_text"]
+__all__ = ["atomic_path", "atomic_write_text", "finite", "json_text"]
 
 
 @contextlib.contextmanager
@@ -46,3 +50,19 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     """Write `text` (UTF-8) to `path` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def finite(value: Any) -> Any:
+    """`value` (dicts, lists and tuples walked) with each NaN or infinite float as None."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite(v) for v in value]
+    return value
+
+
+def json_text(value: Any, indent: int | None = None) -> str:
+    """Strict JSON (RFC 8259) of `value`: never NaN or Infinity, a non-finite float is null."""
+    return json.dumps(finite(value), indent=indent, allow_nan=False)

@@ -12,14 +12,13 @@ Only the :class:`~auvplan.sim.log.RunLog` is read. The expectations themselves l
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from auvplan.report import atomic_write_text
+from auvplan.report import atomic_write_text, json_text
 from auvplan.report.figures import count_replans
 from auvplan.sim.log import RunLog
 
@@ -163,7 +162,7 @@ def write_summary_json(
     """Write summary.json (atomically). Returns the path."""
     target = Path(path)
     doc = summary_document(results, whale_stats)
-    atomic_write_text(target, json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    atomic_write_text(target, json_text(doc, indent=2) + "\n")
     return target
 
 
