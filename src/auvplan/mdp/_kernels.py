@@ -660,18 +660,44 @@ def _set_key(heap, pos, key, s, new_key):
 
 
 @njit(cache=True)
-def prioritized_sweep(ns, pr, rw, gamma, V, pred_ptr, pred_idx, threshold, max_updates):
-    """Prioritized sweeping with exact priorities: key[s] = |max_a Q(s, a) - V(s)|.
+def predecessor_lists(ns, pr):
+    """CSR predecessor lists: the states p with pr[p, a, k] > 0 and ns[p, a, k] = s for some
+    a, k are ``idx[ptr[s]:ptr[s + 1]]``, each once, in increasing order (a counting sort in
+    two passes over the successor arrays: O(S A K), no sort)."""
+    S, A, K = ns.shape
+    ptr = np.zeros(S + 1, dtype=np.int64)
+    last = np.full(S, -1, dtype=np.int64)
+    for s in range(S):
+        for a in range(A):
+            for k in range(K):
+                if pr[s, a, k] > 0.0:
+                    d = ns[s, a, k]
+                    if last[d] != s:
+                        last[d] = s
+                        ptr[d + 1] += 1
+    for s in range(S):
+        ptr[s + 1] += ptr[s]
+    idx = np.empty(ptr[S], dtype=np.int64)
+    fill = ptr[:S].copy()
+    last[:] = -1
+    for s in range(S):
+        for a in range(A):
+            for k in range(K):
+                if pr[s, a, k] > 0.0:
+                    d = ns[s, a, k]
+                    if last[d] != s:
+                        last[d] = s
+                        idx[fill[d]] = s
+                        fill[d] += 1
+    return ptr, idx
 
-    Every state stays in a binary max-heap (``heap`` holds states, ``pos[s]`` is the slot of
-    state s, so a key can be raised or lowered in O(log S)). The top state is backed up,
-    then the keys of every predecessor of it (``pred_idx[pred_ptr[s]:pred_ptr[s+1]]``, which
-    includes s itself whenever s is its own successor) and of s are recomputed, so the top
-    key is always exactly ||T V - V||_inf. Stops when it drops below ``threshold``. The
-    backup itself is :func:`_local_backup` (self-loops solved exactly).
 
-    Returns (V, backups, final top key).
-    """
+@njit(cache=True)
+def ps_init(ns, pr, rw, gamma, V):
+    """The state of a prioritized sweep from V: (values, keys, heap, heap positions), with
+    key[s] = |max_a Q(s, a) - V(s)| and every state in a binary max-heap (``heap`` holds
+    states, ``pos[s]`` is the slot of state s, so a key can be raised or lowered in
+    O(log S))."""
     S = ns.shape[0]
     cur = V.copy()
     key = np.empty(S, dtype=np.float64)
@@ -681,6 +707,20 @@ def prioritized_sweep(ns, pr, rw, gamma, V, pred_ptr, pred_idx, threshold, max_u
     pos = np.empty(S, dtype=np.int64)
     for i in range(S):
         pos[heap[i]] = i
+    return cur, key, heap, pos
+
+
+@njit(cache=True)
+def ps_run(ns, pr, rw, gamma, cur, key, heap, pos, pred_ptr, pred_idx, threshold, max_updates):
+    """Up to ``max_updates`` prioritized backups, in place on the state of :func:`ps_init`
+    (so a sweep split into calls is the same as one call).
+
+    The top state is backed up, then the keys of every predecessor of it
+    (``pred_idx[pred_ptr[s]:pred_ptr[s+1]]``, which includes s itself whenever s is its own
+    successor) and of s are recomputed, so the top key is always exactly ||T V - V||_inf.
+    Stops when it drops below ``threshold``. The backup itself is :func:`_local_backup`
+    (self-loops solved exactly). Returns (backups, final top key).
+    """
     updates = 0
     while updates < max_updates and key[heap[0]] >= threshold:
         s = heap[0]
@@ -691,4 +731,15 @@ def prioritized_sweep(ns, pr, rw, gamma, V, pred_ptr, pred_idx, threshold, max_u
             p = pred_idx[j]
             if p != s:
                 _set_key(heap, pos, key, p, abs(_backup(ns, pr, rw, gamma, cur, p) - cur[p]))
-    return cur, updates, key[heap[0]]
+    return updates, key[heap[0]]
+
+
+@njit(cache=True)
+def prioritized_sweep(ns, pr, rw, gamma, V, pred_ptr, pred_idx, threshold, max_updates):
+    """Prioritized sweeping with exact priorities, in one call: :func:`ps_init`, then
+    :func:`ps_run`. Returns (V, backups, final top key)."""
+    cur, key, heap, pos = ps_init(ns, pr, rw, gamma, V)
+    updates, top = ps_run(
+        ns, pr, rw, gamma, cur, key, heap, pos, pred_ptr, pred_idx, threshold, max_updates
+    )
+    return cur, updates, top

@@ -21,6 +21,12 @@ Randomness comes from a xoshiro256** generator (:mod:`auvplan.mdp._rng`) seeded 
 ``numpy.random.default_rng(seed)``, so the same seed (an int, or a Generator in the same
 state) gives bit-identical results, with or without a ``progress`` callback.
 
+``time_limit_s`` bounds a run's wall-clock time: the kernel then runs in chunks of steps
+(sized to a few per cent of the limit, see :mod:`auvplan.mdp._budget`) and the run stops at
+the first chunk boundary after the limit, with ``stopped_by="time_limit"`` and ``steps``
+the steps actually taken. The chunks carry the whole learner state, so a run that finishes
+within its limit is bit-identical to an unlimited one.
+
 See docs/learners.md for the update equations, exploration, schedules and the Dyna model.
 """
 
@@ -37,6 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from auvplan.mdp import _learn_kernels as K
+from auvplan.mdp._budget import N_STEPS, TIME_LIMIT, Budget, check_time_limit, run_chunked
 from auvplan.mdp._rng import seed_state
 from auvplan.mdp.model import MDPError, TabularMDP
 from auvplan.mdp.schedules import KIND_VISIT_COUNT, Schedule, as_schedule
@@ -60,9 +67,11 @@ class LearningResult:
     policy : (S,) greedy policy argmax_a Q(s, a) (the lowest action on a tie).
     episode_returns : undiscounted returns of the episodes that ended during the run, at a
         terminal state or by truncation; the episode still running at the end is left out.
-    steps : real environment steps taken (= ``n_steps``).
+    steps : real environment steps taken (``n_steps``, fewer when the time limit stopped
+        the run).
     planning_updates : simulated updates (Dyna-Q; 0 for the others).
     seconds : wall time of the learning loop (compilation excluded).
+    stopped_by : ``"n_steps"`` (all steps taken) or ``"time_limit"``.
     """
 
     Q: NDArray[np.float64]
@@ -71,6 +80,7 @@ class LearningResult:
     steps: int
     planning_updates: int
     seconds: float
+    stopped_by: str = N_STEPS
 
     @property
     def V(self) -> NDArray[np.float64]:
@@ -86,6 +96,7 @@ class TDResult:
     episode_returns: NDArray[np.float64]
     steps: int
     seconds: float
+    stopped_by: str = N_STEPS
 
 
 # =========================================================================== validation
@@ -217,6 +228,7 @@ class _Common:
     max_ep: int
     rng: np.random.Generator
     starts: NDArray[np.int64] | None
+    budget: Budget
 
 
 def _common(
@@ -228,7 +240,9 @@ def _common(
     seed: Any,
     start: Any,
     max_episode_steps: Any,
+    time_limit_s: Any,
 ) -> _Common:
+    budget = Budget(check_time_limit(time_limit_s))
     n = _check_int(n_steps, "n_steps", 1)
     max_ep = _check_int(max_episode_steps, "max_episode_steps", 1)
     alpha_s = as_schedule(alpha, "alpha")
@@ -236,15 +250,34 @@ def _common(
     src = _source(mdp_or_env, gamma, start)
     starts = _starts(src.mdp, start) if src.mdp is not None else None
     rng = _make_rng(seed)
-    return _Common(src, n, alpha_s, eps_s, max_ep, rng, starts)
+    return _Common(src, n, alpha_s, eps_s, max_ep, rng, starts, budget)
 
 
 # =========================================================================== drivers
 KernelCall = Callable[[int, int, NDArray[np.float64], int], tuple[int, int]]
 
 
-def _drive(call: KernelCall, n_steps: int, progress: Progress) -> tuple[NDArray[np.float64], float]:
-    """Run a kernel for ``n_steps`` real steps, in chunks when reporting progress.
+#: Steps in the first chunk of a time-limited run.
+FIRST_CHUNK = 1 << 14
+
+
+@dataclass
+class _Run:
+    """How far a run got: steps done, episode returns recorded, whether time ran out."""
+
+    returns: NDArray[np.float64]
+    seconds: float
+    steps: int
+    timed_out: bool
+
+    @property
+    def stopped_by(self) -> str:
+        return TIME_LIMIT if self.timed_out else N_STEPS
+
+
+def _drive(call: KernelCall, n_steps: int, progress: Progress, budget: Budget) -> _Run:
+    """Run a kernel for ``n_steps`` real steps, in chunks when reporting progress or
+    bounded in time (see :mod:`auvplan.mdp._budget`).
 
     ``call(t0, n, returns, n_ret)`` runs up to n steps from global step t0 and returns
     (steps done, episodes recorded); it stops early only when ``returns`` is full.
@@ -254,19 +287,55 @@ def _drive(call: KernelCall, n_steps: int, progress: Progress) -> tuple[NDArray[
     chunk = PROGRESS_CHUNK if progress is not None else n_steps
     t = 0
     n_ret = 0
+
+    def work(n: int) -> tuple[int, bool]:
+        nonlocal t, n_ret, returns
+        end = min(n_steps, t + n)
+        t_start = t
+        while t < end:
+            target = min(end, (t // chunk + 1) * chunk)
+            done, n_ret = call(t, target - t, returns, n_ret)
+            t += done
+            if t < target:  # the returns buffer is full: grow it and go on
+                grown = np.empty(min(2 * returns.shape[0], n_steps), dtype=np.float64)
+                grown[:n_ret] = returns[:n_ret]
+                returns = grown
+            elif progress is not None and (t % chunk == 0 or t == n_steps):
+                progress(t)
+        return t - t_start, t >= n_steps
+
     t_begin = time.perf_counter()
-    while t < n_steps:
-        target = min(n_steps, (t // chunk + 1) * chunk)
-        done, n_ret = call(t, target - t, returns, n_ret)
-        t += done
-        if t < target:  # the returns buffer is full: grow it and go on
-            grown = np.empty(min(2 * returns.shape[0], n_steps), dtype=np.float64)
-            grown[:n_ret] = returns[:n_ret]
-            returns = grown
-        elif progress is not None:
-            progress(t)
+    _, _, timed = run_chunked(work, n_steps, budget, FIRST_CHUNK)
     seconds = time.perf_counter() - t_begin
-    return returns[:n_ret].copy(), seconds
+    if timed and progress is not None and t % chunk != 0:
+        progress(t)
+    return _Run(returns[:n_ret].copy(), seconds, t, timed)
+
+
+class _Buffer:
+    """The Dyna model's transition arrays: allocated for every step up front, or, in a
+    time-limited run, grown (doubling) as the steps come, so that a limit that stops a run
+    early also bounds its memory."""
+
+    def __init__(self, dtypes: tuple[Any, ...], n_steps: int, grow: bool) -> None:
+        self.n_steps = n_steps
+        size = min(n_steps, FIRST_CHUNK) if grow else n_steps
+        self.arrays = tuple(np.zeros(size, dtype=d) for d in dtypes)
+
+    def reserve(self, n: int) -> tuple[NDArray[Any], ...]:
+        """The arrays, grown to hold at least n entries (their first entries kept)."""
+        size = self.arrays[0].shape[0]
+        if n > size:
+            size = min(self.n_steps, max(n, 2 * size))
+            grown = tuple(np.zeros(size, dtype=a.dtype) for a in self.arrays)
+            for new, old in zip(grown, self.arrays, strict=True):
+                new[: old.shape[0]] = old
+            self.arrays = grown
+        return self.arrays
+
+
+#: A time-limited environment loop looks at the clock every this many steps.
+ENV_CHECK_EVERY = 64
 
 
 def _greedy_policy(Q: NDArray[np.float64]) -> NDArray[np.intp]:
@@ -297,20 +366,17 @@ def _run_env(
     policy: NDArray[np.int64] | None,
     planning_steps: int,
     progress: Progress,
-) -> tuple[NDArray[np.float64], float]:
-    """The generic loop over an environment's ``reset``/``step`` (any learner)."""
+) -> _Run:
+    """The generic loop over an environment's ``reset``/``step`` (any learner); with a time
+    limit it is checked every ``ENV_CHECK_EVERY`` steps."""
     env, n_states = c.src.env, c.src.n_states
     gamma = c.src.gamma
     rng = seed_state(c.rng)
     env_seed = int(c.rng.integers(0, 2**31 - 1))
     alpha_s, eps_s = c.alpha.encode(), c.epsilon.encode()
     n_steps = c.n_steps
-    if algo == "dyna":
-        buf_s = np.zeros(n_steps, dtype=np.int64)
-        buf_a = np.zeros(n_steps, dtype=np.int64)
-        buf_r = np.zeros(n_steps, dtype=np.float64)
-        buf_s2 = np.zeros(n_steps, dtype=np.int64)
-        buf_done = np.zeros(n_steps, dtype=np.bool_)
+    dtypes = (np.int64, np.int64, np.float64, np.int64, np.bool_) if algo == "dyna" else ()
+    buf = _Buffer(dtypes, n_steps, c.budget.limited)
     returns: list[float] = []
     first = True
     reset = True
@@ -319,6 +385,8 @@ def _run_env(
     ep_ret = 0.0
     t_begin = time.perf_counter()
     for t in range(n_steps):
+        if t % ENV_CHECK_EVERY == 0 and t > 0 and c.budget.expired():
+            break
         if reset:
             obs, _info = env.reset(seed=env_seed) if first else env.reset()
             first = False
@@ -343,6 +411,7 @@ def _run_env(
         else:
             K.env_q_update(table, counts, s, a, r, s2, done, alpha_s, t, gamma)
             if algo == "dyna":
+                buf_s, buf_a, buf_r, buf_s2, buf_done = buf.reserve(t + 1)
                 buf_s[t], buf_a[t], buf_r[t], buf_s2[t], buf_done[t] = s, a, r, s2, done
                 K.plan_updates(table, counts, buf_s, buf_a, buf_r, buf_s2, buf_done, t + 1,
                                planning_steps, alpha_s, t, gamma, rng)
@@ -357,8 +426,13 @@ def _run_env(
                 a = a2
         if progress is not None and ((t + 1) % PROGRESS_CHUNK == 0 or t + 1 == n_steps):
             progress(t + 1)
+    else:
+        t = n_steps
     seconds = time.perf_counter() - t_begin
-    return np.asarray(returns, dtype=np.float64), seconds
+    timed = t < n_steps
+    if timed and progress is not None:
+        progress(t)
+    return _Run(np.asarray(returns, dtype=np.float64), seconds, t, timed)
 
 
 # =========================================================================== learners
@@ -375,45 +449,62 @@ def _control(
     Q0: Any,
     planning_steps: int,
     progress: Progress,
+    time_limit_s: Any,
 ) -> LearningResult:
-    c = _common(mdp_or_env, n_steps, alpha, epsilon, gamma, seed, start, max_episode_steps)
+    c = _common(
+        mdp_or_env, n_steps, alpha, epsilon, gamma, seed, start, max_episode_steps, time_limit_s
+    )
     src = c.src
     Q = _check_q0(Q0, src.n_states, src.n_actions)
     counts = _counts(c.alpha, src.n_states, src.n_actions)
     if src.mdp is None:
-        returns, seconds = _run_env(algo, c, Q, counts, None, planning_steps, progress)
+        run = _run_env(algo, c, Q, counts, None, planning_steps, progress)
     else:
-        mdp = src.mdp
-        term = mdp.terminal_mask
-        Q[term] = 0.0  # a terminal state's value is 0; its row is never updated
-        assert c.starts is not None
-        rng = seed_state(c.rng)
-        carry, ep_ret = _new_carry()
-        args = (mdp.next_state, mdp.prob, mdp.reward, term, c.starts, Q, counts,
-                c.alpha.encode(), c.epsilon.encode(), src.gamma, c.max_ep)
-        if algo == "dyna":
-            idx = mdp.next_state.dtype
-            bufs = (np.zeros(c.n_steps, dtype=idx), np.zeros(c.n_steps, dtype=np.int32),
-                    np.zeros(c.n_steps, dtype=idx))
-
-            def call(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
-                return K.dyna_q_kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret, *bufs,
-                                       planning_steps)
-        else:
-            kernel = K.q_learning_kernel if algo == "q" else K.sarsa_kernel
-
-            def call(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
-                return kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret)
-
-        returns, seconds = _drive(call, c.n_steps, progress)
+        run = _drive(_kernel_call(algo, c, src.mdp, Q, counts, planning_steps), c.n_steps,
+                     progress, c.budget)
     return LearningResult(
         Q=Q,
         policy=_greedy_policy(Q),
-        episode_returns=returns,
-        steps=c.n_steps,
-        planning_updates=c.n_steps * planning_steps,
-        seconds=seconds,
+        episode_returns=run.returns,
+        steps=run.steps,
+        planning_updates=run.steps * planning_steps,
+        seconds=run.seconds,
+        stopped_by=run.stopped_by,
     )
+
+
+def _kernel_call(
+    algo: str,
+    c: _Common,
+    mdp: TabularMDP,
+    Q: NDArray[np.float64],
+    counts: NDArray[np.int64],
+    planning_steps: int,
+) -> KernelCall:
+    """The compiled loop of a control learner on a TabularMDP, as a KernelCall."""
+    term = mdp.terminal_mask
+    Q[term] = 0.0  # a terminal state's value is 0; its row is never updated
+    assert c.starts is not None
+    rng = seed_state(c.rng)
+    carry, ep_ret = _new_carry()
+    args = (mdp.next_state, mdp.prob, mdp.reward, term, c.starts, Q, counts,
+            c.alpha.encode(), c.epsilon.encode(), c.src.gamma, c.max_ep)
+    if algo == "dyna":
+        idx = mdp.next_state.dtype
+        buf = _Buffer((idx, np.int32, idx), c.n_steps, c.budget.limited)
+
+        def dyna(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
+            b_s, b_a, b_s2 = buf.reserve(t0 + n)
+            return K.dyna_q_kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret, b_s, b_a,
+                                   b_s2, planning_steps)
+
+        return dyna
+    kernel = K.q_learning_kernel if algo == "q" else K.sarsa_kernel
+
+    def call(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
+        return kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret)
+
+    return call
 
 
 def q_learning(
@@ -428,6 +519,7 @@ def q_learning(
     max_episode_steps: int = 1000,
     Q0: ArrayLike | None = None,
     progress: Progress = None,
+    time_limit_s: float | None = None,
 ) -> LearningResult:
     """Tabular Q-learning (thesis eq. 3.11) with epsilon-greedy behaviour.
 
@@ -450,9 +542,13 @@ def q_learning(
         are set to 0).
     progress : called with the number of steps done after every ``PROGRESS_CHUNK`` steps
         and at the end; the results do not depend on it.
+    time_limit_s : wall-clock limit in seconds, or None (no limit). Once it has passed the
+        run stops at the next chunk boundary and returns what it learned so far, with
+        ``steps`` < ``n_steps`` and ``stopped_by="time_limit"``; a run that ends within the
+        limit is bit-identical to an unlimited one (see the module docstring).
     """
     return _control("q", mdp_or_env, n_steps, alpha, epsilon, gamma, seed, start,
-                    max_episode_steps, Q0, 0, progress)
+                    max_episode_steps, Q0, 0, progress, time_limit_s)
 
 
 def sarsa(
@@ -467,6 +563,7 @@ def sarsa(
     max_episode_steps: int = 1000,
     Q0: ArrayLike | None = None,
     progress: Progress = None,
+    time_limit_s: float | None = None,
 ) -> LearningResult:
     """On-policy SARSA: the target is r + gamma Q(s', a') with a' the next behaviour action.
 
@@ -476,7 +573,7 @@ def sarsa(
     are those of :func:`q_learning`.
     """
     return _control("sarsa", mdp_or_env, n_steps, alpha, epsilon, gamma, seed, start,
-                    max_episode_steps, Q0, 0, progress)
+                    max_episode_steps, Q0, 0, progress, time_limit_s)
 
 
 def dyna_q(
@@ -492,6 +589,7 @@ def dyna_q(
     Q0: ArrayLike | None = None,
     planning_steps: int = 10,
     progress: Progress = None,
+    time_limit_s: float | None = None,
 ) -> LearningResult:
     """Dyna-Q (Sutton 1990; Sutton & Barto 2018, section 8.2).
 
@@ -511,7 +609,7 @@ def dyna_q(
     """
     ps = _check_int(planning_steps, "planning_steps", 0)
     return _control("dyna", mdp_or_env, n_steps, alpha, epsilon, gamma, seed, start,
-                    max_episode_steps, Q0, ps, progress)
+                    max_episode_steps, Q0, ps, progress, time_limit_s)
 
 
 def td0(
@@ -525,20 +623,24 @@ def td0(
     start: int | None = None,
     max_episode_steps: int = 1000,
     progress: Progress = None,
+    time_limit_s: float | None = None,
 ) -> TDResult:
     """TD(0) evaluation of a deterministic policy (thesis eq. 3.8).
 
     V(s) <- V(s) + alpha [r + gamma V(s') - V(s)], following ``policy`` (an (S,) array of
     actions) with no exploration; V(s') is taken as 0 when s' is terminal. States the
-    policy never reaches keep V = 0. Other parameters as :func:`q_learning`.
+    policy never reaches keep V = 0. Other parameters (``time_limit_s`` too) as
+    :func:`q_learning`.
     """
-    c = _common(mdp_or_env, n_steps, alpha, 0.0, gamma, seed, start, max_episode_steps)
+    c = _common(
+        mdp_or_env, n_steps, alpha, 0.0, gamma, seed, start, max_episode_steps, time_limit_s
+    )
     src = c.src
     pi = _check_policy(policy, src.n_states, src.n_actions)
     V = np.zeros(src.n_states, dtype=np.float64)
     counts = _counts(c.alpha, src.n_states, 1)
     if src.mdp is None:
-        returns, seconds = _run_env("td0", c, V, counts, pi, 0, progress)
+        run = _run_env("td0", c, V, counts, pi, 0, progress)
     else:
         mdp = src.mdp
         assert c.starts is not None
@@ -550,5 +652,11 @@ def td0(
         def call(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
             return K.td0_kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret)
 
-        returns, seconds = _drive(call, c.n_steps, progress)
-    return TDResult(V=V, episode_returns=returns, steps=c.n_steps, seconds=seconds)
+        run = _drive(call, c.n_steps, progress, c.budget)
+    return TDResult(
+        V=V,
+        episode_returns=run.returns,
+        steps=run.steps,
+        seconds=run.seconds,
+        stopped_by=run.stopped_by,
+    )

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -30,6 +31,14 @@ import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 
 from auvplan.mdp import _kernels
+from auvplan.mdp._budget import (
+    CONVERGED,
+    MAX_ITER,
+    TIME_LIMIT,
+    Budget,
+    check_time_limit,
+    run_chunked,
+)
 from auvplan.mdp.model import MDPError, TabularMDP
 
 __all__ = [
@@ -78,6 +87,10 @@ class PlanningResult:
         ||T V - V|| of the returned V (for relative VI: the span of T'h - h at the stop).
     algorithm : str
         Which planner and variant produced it.
+    stopped_by : str
+        Why it stopped: ``"converged"`` (the stopping rule was met; also a finished
+        finite horizon), ``"max_iter"`` (the iteration cap) or ``"time_limit"`` (the
+        ``time_limit_s`` passed: the values and policy are those reached so far).
     """
 
     V: NDArray[np.float64]
@@ -90,6 +103,7 @@ class PlanningResult:
     bias: NDArray[np.float64] | None = None
     bellman_residual: float | None = None
     algorithm: str = ""
+    stopped_by: str = CONVERGED
 
 
 # --------------------------------------------------------------------------- validation
@@ -193,46 +207,53 @@ def _greedy_q(
     return Q, policy, float(residual)
 
 
-def _run_value_iteration(
-    mdp: TabularMDP,
-    v0: NDArray[np.float64],
-    threshold: float,
-    n_max: int,
-    variant: str,
-    parallel: bool,
-) -> tuple[NDArray[np.float64], int, float]:
-    """Pick the kernel: deterministic (K = 1, p = 1) or general; Jacobi (sequential or
-    parallel), forward or symmetric Gauss-Seidel."""
+VIKernel = Callable[[NDArray[np.float64], float, int, int], tuple[Any, Any, Any]]
+"""``run(V, threshold, n, first_sweep)`` -> (V after at most n sweeps, sweeps, last change)."""
+
+
+def _vi_kernel(mdp: TabularMDP, variant: str, parallel: bool) -> VIKernel:
+    """The kernel for the model and variant: deterministic (K = 1, p = 1) or general;
+    Jacobi (sequential or parallel), forward or symmetric Gauss-Seidel. ``first_sweep`` is
+    the number of sweeps already done (the symmetric variant's direction follows it)."""
     gamma = mdp.gamma
     ns = _unsigned(mdp.next_state)
     rw = np.ascontiguousarray(mdp.reward)
-    det = _is_deterministic(mdp)
     pr = np.ascontiguousarray(mdp.prob)
-    V: NDArray[np.float64]
+    fns, frw = ns.reshape(-1), rw.reshape(-1)
+    det = _is_deterministic(mdp)
+    sym = variant == "symmetric-gauss-seidel"
+    k = _kernels
+    if variant == "jacobi" and det:
+        jd = k.vi_jacobi_det_parallel if parallel else k.vi_jacobi_det
+        return lambda V, th, n, first: jd(fns, frw, gamma, V, th, n)
     if variant == "jacobi":
-        if det and parallel:
-            V, it, delta = _kernels.vi_jacobi_det_parallel(
-                ns.reshape(-1), rw.reshape(-1), gamma, v0, threshold, n_max
-            )
-        elif det:
-            V, it, delta = _kernels.vi_jacobi_det(
-                ns.reshape(-1), rw.reshape(-1), gamma, v0, threshold, n_max
-            )
-        elif parallel:
-            V, it, delta = _kernels.vi_jacobi_parallel(ns, pr, rw, gamma, v0, threshold, n_max)
-        else:
-            V, it, delta = _kernels.vi_jacobi_fast(ns, pr, rw, gamma, v0, threshold, n_max)
-    else:
-        symmetric = variant == "symmetric-gauss-seidel"
-        if det:
-            V, it, delta = _kernels.vi_gauss_seidel_det(
-                ns.reshape(-1), rw.reshape(-1), gamma, v0, threshold, n_max, symmetric, 0
-            )
-        else:
-            V, it, delta = _kernels.vi_gauss_seidel_fast(
-                ns, pr, rw, gamma, v0, threshold, n_max, symmetric, 0
-            )
-    return V, int(it), float(delta)
+        jg = k.vi_jacobi_parallel if parallel else k.vi_jacobi_fast
+        return lambda V, th, n, first: jg(ns, pr, rw, gamma, V, th, n)
+    if det:
+        return lambda V, th, n, first: k.vi_gauss_seidel_det(fns, frw, gamma, V, th, n, sym, first)
+    return lambda V, th, n, first: k.vi_gauss_seidel_fast(ns, pr, rw, gamma, V, th, n, sym, first)
+
+
+def _iterate_values(
+    run: VIKernel, v0: NDArray[np.float64], threshold: float, n_max: int, budget: Budget
+) -> tuple[NDArray[np.float64], int, float, str]:
+    """Sweep until the change is below ``threshold``, ``n_max`` sweeps, or the budget ran
+    out at a chunk boundary (each chunk starts from the last one's V: the same iterates as
+    one call). Returns (V, sweeps, last change, why it stopped)."""
+    V, it, delta = v0, 0, np.inf
+
+    def work(n: int) -> tuple[int, bool]:
+        nonlocal V, it, delta
+        V, done, delta = run(V, threshold, n, it)
+        it += int(done)
+        return int(done), bool(delta < threshold)
+
+    _, finished, timed = run_chunked(work, n_max, budget)
+    return V, it, float(delta), _why(finished, timed)
+
+
+def _why(finished: bool, timed: bool) -> str:
+    return CONVERGED if finished else (TIME_LIMIT if timed else MAX_ITER)
 
 
 def value_iteration(
@@ -242,6 +263,8 @@ def value_iteration(
     variant: VIVariant = "jacobi",
     V0: ArrayLike | Literal["lower-bound"] | None = None,
     parallel: bool = False,
+    *,
+    time_limit_s: float | None = None,
 ) -> PlanningResult:
     """Value iteration: repeated Bellman optimality backups (thesis eq. 3.6),
 
@@ -279,9 +302,16 @@ def value_iteration(
         with Gauss-Seidel sweeps this is usually the fastest cold start, see
         docs/performance.md).
     parallel : run Jacobi sweeps on all of numba's threads.
+    time_limit_s : wall-clock limit of the call in seconds, or None (no limit). With a
+        limit the sweeps run in chunks (see :mod:`auvplan.mdp._budget`), each started from
+        the last chunk's V, so a run that converges within the limit returns exactly what an
+        unlimited one does; once the limit has passed it stops at the next chunk boundary
+        (at least one sweep is always made) and returns the V reached and its greedy policy
+        with ``converged=False`` and ``stopped_by="time_limit"``.
     """
     start = time.perf_counter()
     gamma = _require_discounted(mdp, "value_iteration")
+    budget = Budget(check_time_limit(time_limit_s), start)
     eps = _check_positive(epsilon, "epsilon")
     n_max = _check_int(max_iter, "max_iter", 1)
     if variant not in _VI_VARIANTS:
@@ -303,7 +333,8 @@ def value_iteration(
     else:
         v0 = _check_values(mdp, V0)
     threshold = eps * (1.0 - gamma) / gamma
-    V, it, delta = _run_value_iteration(mdp, v0, threshold, n_max, variant, bool(parallel))
+    run = _vi_kernel(mdp, variant, bool(parallel))
+    V, it, delta, why = _iterate_values(run, v0, threshold, n_max, budget)
     Q, policy, residual = _greedy_q(mdp, V)
     name = variant + (", parallel" if parallel else "")
     return PlanningResult(
@@ -315,6 +346,7 @@ def value_iteration(
         Q=Q,
         bellman_residual=float(residual),
         algorithm=f"value_iteration[{name}]",
+        stopped_by=why,
     )
 
 
@@ -435,6 +467,8 @@ def policy_iteration(
     evaluation: Literal["exact", "modified"] = "exact",
     eval_sweeps: int = 20,
     epsilon: float = 1e-6,
+    *,
+    time_limit_s: float | None = None,
 ) -> PlanningResult:
     """Policy iteration (thesis section 3.1.3).
 
@@ -452,6 +486,11 @@ def policy_iteration(
     as for value iteration: ||T V_n - V_n|| < epsilon (1 - gamma) / gamma; then the returned
     V = T V_n has ||V - V*|| < epsilon.
 
+    ``time_limit_s`` (seconds, or None for no limit) is checked after every improvement
+    step (the chunk of this planner): once it has passed, the last evaluated policy is
+    returned with its values, ``converged=False`` and ``stopped_by="time_limit"``. One
+    step is always made, and a run within the limit is exactly an unlimited run.
+
     gamma = 1 raises MDPError. ``policy0`` defaults to the greedy policy for V = 0
     (argmax_a R(s, a)).
     """
@@ -462,61 +501,78 @@ def policy_iteration(
     if evaluation not in ("exact", "modified"):
         raise MDPError(f"evaluation must be 'exact' or 'modified', got {evaluation!r}")
     m = _check_int(eval_sweeps, "eval_sweeps", 0)
+    budget = Budget(check_time_limit(time_limit_s), start)
     if policy0 is None:
         pi = _greedy(mdp.reward)
     else:
         pi = mdp.check_policy(policy0, name="policy0")
-
     if evaluation == "exact":
-        converged = False
-        it = 0
-        while True:
-            it += 1
-            V = _evaluate(mdp, pi)
-            Q = mdp.q_values(V)
-            new_pi = _improve(Q, pi)
-            if np.array_equal(new_pi, pi):
-                converged = True
-                break
-            if it >= n_max:
-                break  # return the last evaluated policy, consistent with V and Q
-            pi = new_pi
-        return PlanningResult(
-            V=V,
-            policy=pi,
-            iterations=it,
-            converged=converged,
-            seconds=time.perf_counter() - start,
-            Q=Q,
-            bellman_residual=_residual(Q, V),
-            algorithm="policy_iteration[exact]",
-        )
+        V, Q, pi, it, why = _howard(mdp, pi, n_max, budget)
+        name = "policy_iteration[exact]"
+    else:
+        threshold = eps * (1.0 - gamma) / gamma
+        V, Q, pi, it, why = _modified_pi(mdp, pi, n_max, m, threshold, budget)
+        name = f"policy_iteration[modified, m={m}]"
+    return PlanningResult(
+        V=V,
+        policy=pi,
+        iterations=it,
+        converged=why == CONVERGED,
+        seconds=time.perf_counter() - start,
+        Q=Q,
+        bellman_residual=_residual(Q, V),
+        algorithm=name,
+        stopped_by=why,
+    )
 
-    threshold = eps * (1.0 - gamma) / gamma
-    V = np.full(mdp.n_states, float(mdp.reward.min()) / (1.0 - gamma))
-    converged = False
+
+PIState = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp], int, str]
+
+
+def _howard(mdp: TabularMDP, pi: NDArray[np.intp], n_max: int, budget: Budget) -> PIState:
+    """Exact evaluation and improvement until the policy is stable, ``n_max`` evaluations or
+    the budget ran out; the last evaluated policy with its V and Q."""
     it = 0
+    while True:
+        it += 1
+        V = _evaluate(mdp, pi)
+        Q = mdp.q_values(V)
+        new_pi = _improve(Q, pi)
+        if np.array_equal(new_pi, pi):
+            return V, Q, pi, it, CONVERGED
+        if it >= n_max:
+            return V, Q, pi, it, MAX_ITER  # the last evaluated policy, consistent with V, Q
+        if budget.expired():
+            return V, Q, pi, it, TIME_LIMIT
+        pi = new_pi
+
+
+def _modified_pi(
+    mdp: TabularMDP,
+    pi: NDArray[np.intp],
+    n_max: int,
+    m: int,
+    threshold: float,
+    budget: Budget,
+) -> PIState:
+    """Modified policy iteration from the lower bound min R / (1 - gamma)."""
+    gamma = mdp.gamma
+    V = np.full(mdp.n_states, float(mdp.reward.min()) / (1.0 - gamma))
+    why, it = MAX_ITER, 0
     while it < n_max:
         it += 1
         Q = mdp.q_values(V)
         u = Q.max(axis=1)
         pi = _improve(Q, pi)
         if float(np.max(np.abs(u - V))) < threshold:
-            V = u
-            converged = True
+            V, why = u, CONVERGED
             break
         V = _kernels.policy_sweeps(mdp.next_state, mdp.prob, mdp.reward, gamma, pi, u, m)
+        if budget.expired() and it < n_max:
+            why = TIME_LIMIT
+            break
     Q = mdp.q_values(V)
-    return PlanningResult(
-        V=V,
-        policy=_improve(Q, pi),
-        iterations=it,
-        converged=converged,
-        seconds=time.perf_counter() - start,
-        Q=Q,
-        bellman_residual=_residual(Q, V),
-        algorithm=f"policy_iteration[modified, m={m}]",
-    )
+    return V, Q, _improve(Q, pi), it, why
 
 
 # --------------------------------------------------------------------------- finite horizon
@@ -566,6 +622,8 @@ def relative_value_iteration(
     max_iter: int = 100_000,
     tau: float = 0.5,
     reference_state: int = 0,
+    *,
+    time_limit_s: float | None = None,
 ) -> PlanningResult:
     """Relative value iteration for the average-reward criterion (thesis eq. 3.4),
 
@@ -586,8 +644,13 @@ def relative_value_iteration(
     gamma is ignored (gamma = 1 is fine). Assumes a unichain or weakly communicating MDP
     (the optimal gain is the same from every state); on a multichain model with several
     optimal gains the span does not shrink and ``converged`` is False at ``max_iter``.
+
+    ``time_limit_s`` (seconds, or None) runs the sweeps in chunks as
+    :func:`value_iteration` does and stops at a chunk boundary once it has passed
+    (``stopped_by="time_limit"``); within the limit the result is an unlimited run's.
     """
     start = time.perf_counter()
+    budget = Budget(check_time_limit(time_limit_s), start)
     if not isinstance(mdp, TabularMDP):
         raise MDPError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
     eps = _check_positive(epsilon, "epsilon")
@@ -607,9 +670,7 @@ def relative_value_iteration(
             f"reference_state must be a state index in [0, {mdp.n_states}), got {reference_state!r}"
         )
     ref = int(reference_state)
-    h, it, dmin, dmax = _kernels.relative_vi(
-        mdp.next_state, mdp.prob, mdp.reward, t, np.zeros(mdp.n_states), ref, eps, n_max
-    )
+    h, it, dmin, dmax, why = _relative_sweeps(mdp, t, ref, eps, n_max, budget)
     span = float(dmax - dmin)
     bias = t * h
     Q = mdp.reward + np.einsum("sak,sak->sa", mdp.prob, bias[mdp.next_state])
@@ -624,7 +685,26 @@ def relative_value_iteration(
         bias=bias,
         bellman_residual=span,
         algorithm=f"relative_value_iteration[tau={t}]",
+        stopped_by=why,
     )
+
+
+def _relative_sweeps(
+    mdp: TabularMDP, tau: float, ref: int, eps: float, n_max: int, budget: Budget
+) -> tuple[NDArray[np.float64], int, float, float, str]:
+    """Relative VI sweeps from h = 0 in chunks (each from the last chunk's h)."""
+    h, it, dmin, dmax = np.zeros(mdp.n_states), 0, -np.inf, np.inf
+
+    def work(n: int) -> tuple[int, bool]:
+        nonlocal h, it, dmin, dmax
+        h, done, dmin, dmax = _kernels.relative_vi(
+            mdp.next_state, mdp.prob, mdp.reward, tau, h, ref, eps, n
+        )
+        it += int(done)
+        return int(done), bool(dmax - dmin < eps)
+
+    _, finished, timed = run_chunked(work, n_max, budget)
+    return h, it, float(dmin), float(dmax), _why(finished, timed)
 
 
 # --------------------------------------------------------------------------- prioritized sweeping
@@ -632,16 +712,8 @@ def relative_value_iteration(
 
 def _predecessors(mdp: TabularMDP) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Predecessor lists as CSR arrays: the states p with T(p, a, s) > 0 for some a are
-    ``idx[ptr[s]:ptr[s + 1]]`` (each listed once, sorted)."""
-    S, A, K = mdp.next_state.shape
-    mask = mdp.prob > 0.0
-    src = np.broadcast_to(np.arange(S, dtype=np.int64)[:, None, None], (S, A, K))[mask]
-    dst = mdp.next_state[mask].astype(np.int64)
-    pairs = np.unique(dst * S + src)  # sorted by successor, then predecessor; deduplicated
-    dst_u = pairs // S
-    idx = pairs - dst_u * S
-    ptr = np.zeros(S + 1, dtype=np.int64)
-    np.cumsum(np.bincount(dst_u, minlength=S), out=ptr[1:])
+    ``idx[ptr[s]:ptr[s + 1]]`` (each listed once, sorted); a compiled counting sort."""
+    ptr, idx = _kernels.predecessor_lists(mdp.next_state, mdp.prob)
     return ptr, idx
 
 
@@ -650,6 +722,8 @@ def prioritized_sweeping(
     epsilon: float = 1e-6,
     max_updates: int | None = None,
     V0: ArrayLike | None = None,
+    *,
+    time_limit_s: float | None = None,
 ) -> PlanningResult:
     """Model-based prioritized sweeping / prioritized value iteration (Moore & Atkeson 1993;
     Wingate & Seppi 2005): asynchronous Bellman backups (eq. 3.6) of one state at a time,
@@ -668,18 +742,21 @@ def prioritized_sweeping(
     error the change raises are backed up, so it converges in few updates.
     ``iterations`` counts single-state backups; ``max_updates`` caps them
     (None: 1000 S + 10^6). gamma = 1 raises MDPError.
+
+    ``time_limit_s`` (seconds, or None) runs the backups in chunks that keep the heap
+    between them (so a run within the limit is exactly an unlimited run) and stops at a
+    chunk boundary once it has passed, with ``stopped_by="time_limit"``.
     """
     start = time.perf_counter()
     gamma = _require_discounted(mdp, "prioritized_sweeping")
+    budget = Budget(check_time_limit(time_limit_s), start)
     eps = _check_positive(epsilon, "epsilon")
     S = mdp.n_states
     cap = 1000 * S + 10**6 if max_updates is None else _check_int(max_updates, "max_updates", 1)
     v0 = _check_values(mdp, V0)
     ptr, idx = _predecessors(mdp)
     threshold = eps * (1.0 - gamma)
-    V, updates, top = _kernels.prioritized_sweep(
-        mdp.next_state, mdp.prob, mdp.reward, gamma, v0, ptr, idx, threshold, cap
-    )
+    V, updates, top, why = _sweep_by_priority(mdp, v0, ptr, idx, threshold, cap, budget)
     Q = mdp.q_values(V)
     return PlanningResult(
         V=V,
@@ -690,4 +767,32 @@ def prioritized_sweeping(
         Q=Q,
         bellman_residual=_residual(Q, V),
         algorithm="prioritized_sweeping",
+        stopped_by=why,
     )
+
+
+#: Backups in the first chunk of a time-limited prioritized sweep.
+PS_FIRST_CHUNK = 4096
+
+
+def _sweep_by_priority(
+    mdp: TabularMDP,
+    v0: NDArray[np.float64],
+    ptr: NDArray[np.int64],
+    idx: NDArray[np.int64],
+    threshold: float,
+    cap: int,
+    budget: Budget,
+) -> tuple[NDArray[np.float64], int, float, str]:
+    """The prioritized backups in chunks; the heap lives across them."""
+    ns, pr, rw, gamma = mdp.next_state, mdp.prob, mdp.reward, mdp.gamma
+    V, key, heap, pos = _kernels.ps_init(ns, pr, rw, gamma, v0)
+    top = np.inf
+
+    def work(n: int) -> tuple[int, bool]:
+        nonlocal top
+        done, top = _kernels.ps_run(ns, pr, rw, gamma, V, key, heap, pos, ptr, idx, threshold, n)
+        return int(done), bool(top < threshold)
+
+    updates, finished, timed = run_chunked(work, cap, budget, PS_FIRST_CHUNK)
+    return V, updates, float(top), _why(finished, timed)
