@@ -10,14 +10,31 @@ testable without ROS and a client can build valid messages with the same code:
   entry of a plan's primitives_detail) and :class:`StatusMessage` (~status).
 
 Every malformed input raises :class:`MessageError` with a message that names the field and
-the offending value; the node logs it with rospy.logwarn and ignores the message. The
-reference for every topic, with examples, is docs/ros.md.
+the offending value (shown shortened: a hostile value never makes a long warning); the node
+counts it, logs it with a rate-limited rospy.logwarn and ignores the message. The reference
+for every topic, with examples, is docs/ros.md.
+
+The schema of each input topic, checked before anything is applied (a message is used whole
+or not at all):
+
+- every JSON topic: a string of at most MAX_TEXT_CHARS characters, valid UTF-8 (rospy puts
+  U+FFFD where the bytes were not), JSON (nesting bounded by Python's recursion limit, integers
+  by its 4300 digits), one object; fields the schema does not name are ignored;
+- ~perception: `type` one of PERCEPTION_TYPES; cells are 3 integers inside the grid; an
+  obstacle has 1..MAX_CELLS cells; a drift's `direction` is a unit axis vector or null and
+  its `cell` is within 2 cells of its `origin` (one move and one push); a whale's `step` is
+  an integer in 0..MAX_STEP;
+- ~faults: `capability` one of the vehicle's, `ok` a boolean, `battery_wh` a finite number in
+  0..the battery's capacity;
+- ~pose, ~odom: finite numbers, the cell inside the grid, a non-zero quaternion, the node's
+  frame (or none), and a stamp not far ahead of the node's clock (:func:`check_stamp`).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import reprlib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -36,6 +53,10 @@ UNIT_DIRECTIONS: tuple[Cell, ...] = (
     (0, 0, -1),
 )
 MAX_CELLS = 100_000  # one obstacle message; far more than a 30 x 30 x 30 world needs
+MAX_TEXT_CHARS = 2_000_000  # one JSON message (100,000 cells written with spaces: 1.4 MB)
+MAX_STEP = 10_000_000  # a whale sighting's step (115 days at one step a second)
+MAX_FUTURE_S = 10.0  # how far a pose's stamp may be ahead of the node's clock
+MAX_DRIFT_CELLS = 2  # a drift's end from its origin: one move and one push (Manhattan)
 
 
 class MessageError(AuvplanError):
@@ -84,21 +105,49 @@ class FaultUpdate:
 
 
 def _load_object(text: str, topic: str) -> dict[str, Any]:
+    """One JSON object, within the size limit and valid UTF-8."""
     if not isinstance(text, str):
         raise MessageError(f"{topic}: expected a JSON string, got {type(text).__name__}")
+    if len(text) > MAX_TEXT_CHARS:
+        raise MessageError(f"{topic}: {len(text)} characters, more than {MAX_TEXT_CHARS}")
+    if "\ufffd" in text:
+        raise MessageError(
+            f"{topic}: not valid UTF-8 (rospy replaced bytes with U+FFFD): {show(text)}"
+        )
     try:
         data = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
-        raise MessageError(f"{topic}: not JSON ({exc}): {_clip(text)!r}") from None
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, too many digits, nesting
+        raise MessageError(f"{topic}: not JSON ({_clip(str(exc))}): {show(text)}") from None
     if not isinstance(data, dict):
-        raise MessageError(
-            f"{topic}: expected a JSON object, got {_json_type(data)}: {_clip(text)!r}"
-        )
+        raise MessageError(f"{topic}: expected a JSON object, got {_json_type(data)}: {show(text)}")
     return data
 
 
 def _clip(text: str, n: int = 80) -> str:
     return text if len(text) <= n else text[: n - 3] + "..."
+
+
+_SHORT = reprlib.Repr()
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict = 3, 6, 4
+_SHORT.maxstring, _SHORT.maxlong, _SHORT.maxother = 60, 30, 60
+
+
+def show(value: object, n: int = 100) -> str:
+    """A value's repr for an error message, at most `n` characters whatever the value (a 10 MB
+    string, a 100,000-cell array, JSON nested 900 deep)."""
+    return _clip(_SHORT.repr(value), n)
+
+
+def _number(value: Any) -> float | None:
+    """A JSON number as a finite float; None for anything else (booleans, NaN, infinities,
+    integers too large for a float)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    try:
+        x = float(value)
+    except OverflowError:
+        return None
+    return x if math.isfinite(x) else None
 
 
 def _json_type(value: object) -> str:
@@ -128,11 +177,11 @@ def parse_cell(value: Any, grid: Grid | None, where: str) -> Cell:
         or len(value) != 3
         or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
     ):
-        raise MessageError(f"{where}: expected a cell [x, y, z] of 3 integers, got {value!r}")
+        raise MessageError(f"{where}: expected a cell [x, y, z] of 3 integers, got {show(value)}")
     cell = (int(value[0]), int(value[1]), int(value[2]))
     if grid is not None and not grid.contains(cell):
         raise MessageError(
-            f"{where}: cell {list(cell)} is outside the world "
+            f"{where}: cell {show(list(cell))} is outside the world "
             f"(x 0..{grid.nx - 1}, y 0..{grid.ny - 1}, z 0..{grid.nz - 1})"
         )
     return cell
@@ -142,36 +191,53 @@ def parse_perception(text: str, grid: Grid | None = None) -> Perception:
     """The JSON of one ~perception message, checked (cells inside `grid` if given)."""
     data = _load_object(text, "perception")
     kind = _require(data, "type", "perception")
-    if kind not in PERCEPTION_TYPES:
+    if not isinstance(kind, str) or kind not in PERCEPTION_TYPES:
         raise MessageError(
-            f"perception: unknown type {kind!r} (expected one of {', '.join(PERCEPTION_TYPES)})"
+            f"perception: unknown type {show(kind)} (expected one of {', '.join(PERCEPTION_TYPES)})"
         )
     where = f"perception {kind}"
     if kind == "obstacle":
-        cells = _require(data, "cells", where)
-        if not isinstance(cells, list) or not cells:
-            raise MessageError(
-                f"{where}: 'cells' must be a non-empty array of [x, y, z], got {cells!r}"
-            )
-        if len(cells) > MAX_CELLS:
-            raise MessageError(f"{where}: {len(cells)} cells, more than {MAX_CELLS}")
-        parsed = tuple(parse_cell(c, grid, f"{where}: cells[{i}]") for i, c in enumerate(cells))
-        return ObstaclePerception(tuple(dict.fromkeys(parsed)))
-    if kind == "drift":
-        origin = parse_cell(_require(data, "origin", where), grid, f"{where}: origin")
-        cell = parse_cell(_require(data, "cell", where), grid, f"{where}: cell")
-        raw = _require(data, "direction", where)
-        direction = None if raw is None else parse_cell(raw, None, f"{where}: direction")
-        if direction is not None and direction not in UNIT_DIRECTIONS:
-            raise MessageError(
-                f"{where}: direction {list(direction)} is not a unit axis vector "
-                "([1,0,0], [-1,0,0], [0,1,0], [0,-1,0], [0,0,1], [0,0,-1]) or null"
-            )
-        return DriftPerception(origin, cell, direction)
+        return _obstacle(data, grid, where)
+    return _drift(data, grid, where) if kind == "drift" else _whale(data, grid, where)
+
+
+def _obstacle(data: dict[str, Any], grid: Grid | None, where: str) -> ObstaclePerception:
+    cells = _require(data, "cells", where)
+    if not isinstance(cells, list) or not cells:
+        raise MessageError(
+            f"{where}: 'cells' must be a non-empty array of [x, y, z], got {show(cells)}"
+        )
+    if len(cells) > MAX_CELLS:
+        raise MessageError(f"{where}: {len(cells)} cells, more than {MAX_CELLS}")
+    parsed = tuple(parse_cell(c, grid, f"{where}: cells[{i}]") for i, c in enumerate(cells))
+    return ObstaclePerception(tuple(dict.fromkeys(parsed)))
+
+
+def _drift(data: dict[str, Any], grid: Grid | None, where: str) -> DriftPerception:
+    origin = parse_cell(_require(data, "origin", where), grid, f"{where}: origin")
+    cell = parse_cell(_require(data, "cell", where), grid, f"{where}: cell")
+    raw = _require(data, "direction", where)
+    direction = None if raw is None else parse_cell(raw, None, f"{where}: direction")
+    if direction is not None and direction not in UNIT_DIRECTIONS:
+        raise MessageError(
+            f"{where}: direction {list(direction)} is not a unit axis vector "
+            "([1,0,0], [-1,0,0], [0,1,0], [0,-1,0], [0,0,1], [0,0,-1]) or null"
+        )
+    if sum(abs(a - b) for a, b in zip(origin, cell, strict=True)) > MAX_DRIFT_CELLS:
+        raise MessageError(
+            f"{where}: cell {list(cell)} is more than {MAX_DRIFT_CELLS} cells from origin "
+            f"{list(origin)} (one step moves one cell, a push one more)"
+        )
+    return DriftPerception(origin, cell, direction)
+
+
+def _whale(data: dict[str, Any], grid: Grid | None, where: str) -> WhalePerception:
     cell = parse_cell(_require(data, "cell", where), grid, f"{where}: cell")
     step = data.get("step")
     if step is not None and (not isinstance(step, int) or isinstance(step, bool) or step < 0):
-        raise MessageError(f"{where}: 'step' must be an integer >= 0, got {step!r}")
+        raise MessageError(f"{where}: 'step' must be an integer >= 0, got {show(step)}")
+    if step is not None and step > MAX_STEP:
+        raise MessageError(f"{where}: 'step' {show(step)} is more than {MAX_STEP}")
     return WhalePerception(cell, step)
 
 
@@ -194,36 +260,49 @@ def perception_to_json(p: Perception) -> str:
     return json.dumps(out)
 
 
-def parse_fault(text: str, known: Iterable[str] | None = None) -> FaultUpdate:
+def parse_fault(
+    text: str, known: Iterable[str] | None = None, capacity_wh: float | None = None
+) -> FaultUpdate:
     """The JSON of one ~faults message: {"capability": NAME, "ok": BOOL} and/or
-    {"battery_wh": NUMBER}; capability names are checked against `known` if given."""
+    {"battery_wh": NUMBER}; capability names are checked against `known` and the charge
+    against `capacity_wh` if given."""
     data = _load_object(text, "faults")
     caps: tuple[tuple[str, bool], ...] = ()
     if "capability" in data or "ok" in data:
-        name = _require(data, "capability", "faults")
-        ok = _require(data, "ok", "faults")
-        if not isinstance(name, str) or not name:
-            raise MessageError(f"faults: 'capability' must be a non-empty string, got {name!r}")
-        if not isinstance(ok, bool):
-            raise MessageError(f"faults: 'ok' must be true or false, got {ok!r}")
-        names = sorted(known) if known is not None else None
-        if names is not None and name not in names:
-            raise MessageError(
-                f"faults: unknown capability {name!r} (the vehicle has {', '.join(names)})"
-            )
-        caps = ((name, ok),)
-    battery: float | None = None
-    if "battery_wh" in data:
-        b = data["battery_wh"]
-        if not isinstance(b, int | float) or isinstance(b, bool) or not math.isfinite(b) or b < 0:
-            raise MessageError(f"faults: 'battery_wh' must be a number >= 0, got {b!r}")
-        battery = float(b)
+        caps = (_capability(data, known),)
+    battery = _battery(data["battery_wh"], capacity_wh) if "battery_wh" in data else None
     if not caps and battery is None:
         raise MessageError(
             'faults: expected {"capability": NAME, "ok": BOOL} and/or '
-            f'{{"battery_wh": NUMBER}}, got {_clip(text)!r}'
+            f'{{"battery_wh": NUMBER}}, got {show(text)}'
         )
     return FaultUpdate(caps, battery)
+
+
+def _capability(data: dict[str, Any], known: Iterable[str] | None) -> tuple[str, bool]:
+    name = _require(data, "capability", "faults")
+    ok = _require(data, "ok", "faults")
+    if not isinstance(name, str) or not name:
+        raise MessageError(f"faults: 'capability' must be a non-empty string, got {show(name)}")
+    if not isinstance(ok, bool):
+        raise MessageError(f"faults: 'ok' must be true or false, got {show(ok)}")
+    names = sorted(known) if known is not None else None
+    if names is not None and name not in names:
+        raise MessageError(
+            f"faults: unknown capability {show(name)} (the vehicle has {', '.join(names)})"
+        )
+    return name, ok
+
+
+def _battery(value: Any, capacity_wh: float | None) -> float:
+    b = _number(value)
+    if b is None or b < 0:
+        raise MessageError(f"faults: 'battery_wh' must be a number >= 0, got {show(value)}")
+    if capacity_wh is not None and b > capacity_wh:
+        raise MessageError(
+            f"faults: 'battery_wh' {show(value)} exceeds the battery capacity {capacity_wh} Wh"
+        )
+    return b
 
 
 def fault_to_json(f: FaultUpdate) -> str:
@@ -269,24 +348,42 @@ def pose_to_state(
     heading. A frame other than `expected_frame` (an empty frame is accepted) is an error."""
     if frame_id and expected_frame and frame_id != expected_frame:
         raise MessageError(
-            f"{where}: frame_id {frame_id!r} is not the node's frame {expected_frame!r}"
+            f"{where}: frame_id {show(frame_id)} is not the node's frame {expected_frame!r}"
         )
-    if len(position) != 3 or not all(math.isfinite(float(v)) for v in position):
-        raise MessageError(f"{where}: position must be 3 finite numbers, got {list(position)}")
-    if len(orientation) != 4 or not all(math.isfinite(float(v)) for v in orientation):
-        raise MessageError(
-            f"{where}: orientation must be 4 finite numbers, got {list(orientation)}"
-        )
-    if math.fsum(float(v) ** 2 for v in orientation) < 1e-12:
+    pos = _finite(position, 3, f"{where}: position")
+    quat = _finite(orientation, 4, f"{where}: orientation")
+    norm = math.hypot(*quat)  # no overflow, unlike a sum of squares of 1e300
+    if norm < 1e-6:  # as good as zero: no heading to read
         raise MessageError(f"{where}: orientation is the zero quaternion (no heading)")
-    cell = (round(float(position[0])), round(float(position[1])), round(float(position[2])))
+    cell = (round(pos[0]), round(pos[1]), round(pos[2]))
     if grid is not None and not grid.contains(cell):
         raise MessageError(
-            f"{where}: position {[float(v) for v in position]} is cell {list(cell)}, outside "
+            f"{where}: position {show(pos)} is cell {show(list(cell))}, outside "
             f"the world (x 0..{grid.nx - 1}, y 0..{grid.ny - 1}, z 0..{grid.nz - 1})"
         )
-    x, y, z, w = (float(v) for v in orientation)
+    x, y, z, w = (v / norm for v in quat)
     return cell, heading_from_yaw(yaw_from_quaternion(x, y, z, w))
+
+
+def _finite(values: Sequence[float], n: int, where: str) -> list[float]:
+    out = [_number(v) for v in values]
+    if len(out) != n or any(v is None for v in out):
+        raise MessageError(f"{where} must be {n} finite numbers, got {show(list(values))}")
+    return [float(v) for v in out if v is not None]
+
+
+def check_stamp(stamp: float, now: float, where: str = "pose") -> float:
+    """A pose's header stamp (seconds), checked against the node's clock `now`: not more than
+    MAX_FUTURE_S ahead of it. 0 (no stamp) passes, and so does any stamp while the clock
+    reads 0 (simulated time before the first /clock)."""
+    if not math.isfinite(stamp) or stamp < 0:
+        raise MessageError(f"{where}: stamp {show(stamp)} is not a time")
+    if stamp > 0 and now > 0 and stamp > now + MAX_FUTURE_S:
+        raise MessageError(
+            f"{where}: stamp {stamp:.3f} is {stamp - now:.1f} s ahead of the node's clock "
+            f"(at most {MAX_FUTURE_S} s)"
+        )
+    return stamp
 
 
 # ---------------------------------------------------------------------- outputs
@@ -448,6 +545,8 @@ class StatusMessage:
     mode: "starting" (before the initial plan), "planning" (a replan is running), "ready"
     (a feasible plan is current), "done" (the pipeline is inspected: surface), "emergency"
     (no feasible plan: emergency surface; it stays so until the node restarts).
+    blocked_cells: the cells the world model believes blocked. inputs: per input topic, the
+    messages accepted and rejected since the node started and the last rejection's reason.
     """
 
     mission: str
@@ -465,6 +564,8 @@ class StatusMessage:
     world_model_version: int
     latency_budget_s: float
     frame_id: str
+    blocked_cells: int = 0
+    inputs: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), separators=(",", ":"))
