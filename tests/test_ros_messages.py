@@ -9,11 +9,15 @@ import subprocess
 import sys
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from auvplan.errors import AuvplanError
 from auvplan.mission.mission import load_mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive
 from auvplan.ros.messages import (
+    MAX_CELLS,
+    MAX_TEXT_CHARS,
     DriftPerception,
     FaultUpdate,
     MessageError,
@@ -21,6 +25,7 @@ from auvplan.ros.messages import (
     PlanMessage,
     StatusMessage,
     WhalePerception,
+    check_stamp,
     emergency_message,
     fault_to_json,
     heading_from_yaw,
@@ -32,7 +37,7 @@ from auvplan.ros.messages import (
     pose_to_state,
     yaw_of_heading,
 )
-from auvplan.ros.node import AdapterCore, NodeConfig
+from auvplan.ros.node import REASON_CHARS, AdapterCore, NodeConfig, WarnLimiter
 from auvplan.world.grid import Grid
 
 GRID = Grid(30, 30, 30)
@@ -446,3 +451,216 @@ def test_modules_import_without_rospy() -> None:
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+# ---------------------------------------------------------------------- hostile input
+HOSTILE = [
+    ("x" * (MAX_TEXT_CHARS + 1), f"more than {MAX_TEXT_CHARS}"),
+    ('{"type": "obstacle", "cells": [[1, 2, 3]], "note": "\ufffd"}', "not valid UTF-8"),
+    ("[" * 100_000, "not JSON"),
+    ('{"a": ' * 5_000 + "1" + "}" * 5_000, "not JSON"),
+    ('{"type": "whale", "cell": [1, 1, 1], "step": ' + "9" * 5_000 + "}", "not JSON"),
+]
+
+
+@pytest.mark.parametrize(("text", "words"), HOSTILE)
+def test_hostile_text_is_rejected_on_both_json_topics(text: str, words: str) -> None:
+    for parse in (lambda t: parse_perception(t, GRID), lambda t: parse_fault(t, CAPS, 1500.0)):
+        with pytest.raises(MessageError, match=_re(words)) as info:
+            parse(text)
+        assert len(str(info.value)) < 400  # the message never quotes the whole text
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ('{"type": "x' + "y" * 100_000 + '"}', "unknown type 'xyyy"),
+        ('{"type": ["obstacle"]}', "unknown type ['obstacle']"),
+        ('{"type": "obstacle", "cells": ' + "[" * 600 + "]" * 600 + "}", "cells[0]"),
+        ('{"type": "obstacle", "cells": [[1, 2, ' + "9" * 4_000 + "]]}", "outside the world"),
+        (
+            '{"type": "obstacle", "cells": [' + "[1,2,3]," * MAX_CELLS + "[1,2,3]]}",
+            f"more than {MAX_CELLS}",
+        ),
+        (
+            '{"type": "drift", "origin": [1,1,1], "cell": [1,3,2], "direction": [0,1,0]}',
+            "more than 2 cells from origin [1, 1, 1]",
+        ),
+        ('{"type": "whale", "cell": [1,1,1], "step": 10000001}', "is more than 10000000"),
+    ],
+)
+def test_hostile_perception_is_rejected_briefly(text: str, words: str) -> None:
+    with pytest.raises(MessageError, match=_re(words)) as info:
+        parse_perception(text, GRID)
+    assert len(str(info.value)) < 400
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ('{"battery_wh": 1500.5}', "'battery_wh' 1500.5 exceeds the battery capacity 1500.0 Wh"),
+        ('{"battery_wh": 1e308}', "exceeds the battery capacity"),
+        ('{"battery_wh": ' + "9" * 400 + "}", "'battery_wh' must be a number >= 0"),
+        ('{"battery_wh": 1e999}', "'battery_wh' must be a number >= 0"),
+        ('{"capability": "camera", "ok": true, "battery_wh": -1}', "'battery_wh' must be"),
+        ('{"capability": "' + "z" * 100_000 + '", "ok": true}', "unknown capability 'zzz"),
+    ],
+)
+def test_hostile_fault_is_rejected_briefly(text: str, words: str) -> None:
+    with pytest.raises(MessageError, match=_re(words)) as info:
+        parse_fault(text, CAPS, 1500.0)
+    assert len(str(info.value)) < 400
+
+
+def test_drift_within_one_move_and_one_push_is_accepted() -> None:
+    text = '{"type": "drift", "origin": [1,1,1], "cell": [1,3,1], "direction": [0,1,0]}'
+    assert parse_perception(text, GRID) == DriftPerception((1, 1, 1), (1, 3, 1), (0, 1, 0))
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner),
+    max_leaves=20,
+)
+PERCEPTION_KEYS = st.sampled_from(["type", "cells", "origin", "cell", "direction", "step"])
+TYPES = st.sampled_from(["obstacle", "drift", "whale"]) | JSON_VALUES
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.fixed_dictionaries({"type": TYPES}, optional={}).flatmap(
+        lambda d: st.dictionaries(PERCEPTION_KEYS, JSON_VALUES).map(lambda e: {**e, **d})
+    )
+)
+def test_any_perception_json_is_parsed_or_rejected(data: dict[str, object]) -> None:
+    try:
+        p = parse_perception(json.dumps(data), GRID)
+    except MessageError as exc:
+        assert len(str(exc)) < 400
+        return
+    cells = p.cells if isinstance(p, ObstaclePerception) else (p.cell,)
+    assert all(GRID.contains(c) for c in cells)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.dictionaries(
+        st.sampled_from(["capability", "ok", "battery_wh"]),
+        JSON_VALUES | st.sampled_from(CAPS),
+    )
+)
+def test_any_fault_json_is_parsed_or_rejected(data: dict[str, object]) -> None:
+    try:
+        f = parse_fault(json.dumps(data), CAPS, 1500.0)
+    except MessageError as exc:
+        assert len(str(exc)) < 400
+        return
+    assert all(name in CAPS for name, _ in f.capabilities)
+    assert f.battery_wh is None or 0 <= f.battery_wh <= 1500.0
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(), min_size=3, max_size=3), st.lists(st.floats(), min_size=4, max_size=4))
+def test_any_pose_is_a_cell_inside_the_grid_or_rejected(
+    position: list[float], orientation: list[float]
+) -> None:
+    try:
+        cell, heading = pose_to_state(position, orientation, GRID)
+    except MessageError as exc:
+        assert len(str(exc)) < 400
+        return
+    assert GRID.contains(cell) and heading in range(4)
+
+
+def test_pose_with_a_huge_quaternion_has_a_heading() -> None:
+    big = 1e300
+    assert pose_to_state((1, 1, 1), (0, 0, big, big), GRID) == ((1, 1, 1), 0)  # yaw 90: N
+    assert pose_to_state((1, 1, 1), (0, 0, -1e-3, 1e-3), GRID)[1] == 2  # yaw -90: S
+    with pytest.raises(MessageError, match="zero quaternion"):
+        pose_to_state((1, 1, 1), (0, 0, -1e-300, 1e-300), GRID)
+
+
+def test_check_stamp() -> None:
+    assert check_stamp(0.0, 100.0) == 0.0  # no stamp
+    assert check_stamp(105.0, 100.0) == 105.0  # within MAX_FUTURE_S
+    assert check_stamp(5_000.0, 0.0) == 5_000.0  # the clock does not run yet
+    with pytest.raises(MessageError, match=_re("3600.0 s ahead of the node's clock")):
+        check_stamp(3_700.0, 100.0, "odom")
+    with pytest.raises(MessageError, match="is not a time"):
+        check_stamp(math.nan, 100.0)
+
+
+# ---------------------------------------------------------------------- the core under abuse
+def test_core_rejects_a_pose_older_than_the_newest(core: AdapterCore) -> None:
+    core.apply_pose((4, 3, 2), 0, stamp=100.0)
+    with pytest.raises(MessageError, match=_re("stamp 99.500 is older than the newest pose's")):
+        core.apply_pose((9, 9, 9), 1, stamp=99.5, where="odom")
+    assert (core.vehicle.cell, core.vehicle.heading, core.step) == ((4, 3, 2), 0, 1)
+    core.apply_pose((4, 3, 3), 1)  # unstamped: always taken
+    core.apply_pose((4, 3, 4), 1, stamp=100.0)  # the same stamp again: taken
+    assert core.vehicle.cell == (4, 3, 4)
+
+
+def test_core_rejects_a_whale_sighting_out_of_order() -> None:
+    c = AdapterCore(load_mission("whale-p100"), NodeConfig("whale-p100"))
+    c.apply_perception(WhalePerception((12, 12, 10), 6))
+    with pytest.raises(MessageError, match=_re("step 3 is before the last sighting's step 6")):
+        c.apply_perception(WhalePerception((20, 12, 10), 3))
+    assert c.model.whale is not None and c.model.whale.sightings == [((12, 12, 10), 6)]
+    assert c.step == 6
+
+
+def test_core_status_counts_inputs_and_blocked_cells(core: AdapterCore) -> None:
+    core.apply_perception(ObstaclePerception(((29, 29, 29), (28, 29, 29))))
+    core.inputs.accepted("~perception")
+    core.inputs.rejected("~faults", "faults: missing field 'ok' " + "x" * 1_000)
+    status = StatusMessage.from_json(core.status().to_json())
+    assert status.blocked_cells == 2
+    assert status.inputs["~perception"] == {"accepted": 1, "rejected": 0, "last_error": ""}
+    faults = status.inputs["~faults"]
+    assert faults["rejected"] == 1 and faults["last_error"].startswith("faults: missing field")
+    assert len(faults["last_error"]) == REASON_CHARS
+    assert set(status.inputs) == {"~pose", "~odom", "~perception", "~faults"}
+
+
+def test_warn_limiter_lets_a_burst_through_then_one_per_period() -> None:
+    now = [0.0]
+    limiter = WarnLimiter(burst=3, period=5.0, clock=lambda: now[0])
+    assert [limiter.allow("~faults") for _ in range(5)] == [0, 0, 0, None, None]
+    assert limiter.allow("~pose") == 0  # each topic has its own budget
+    now[0] = 4.9
+    assert limiter.allow("~faults") is None
+    now[0] = 5.1
+    assert limiter.allow("~faults") == 3  # three were held back
+    assert limiter.allow("~faults") is None
+    now[0] = 100.0
+    assert [limiter.allow("~faults") for _ in range(4)] == [1, 0, 0, None]  # refilled to 3
+
+
+def test_core_replans_while_other_threads_apply_inputs(core: AdapterCore) -> None:
+    """The service's replan finishes while callbacks update the state from other threads."""
+    import threading
+
+    core.initial_plan()
+    stop = threading.Event()
+
+    def hammer() -> None:
+        i = 0
+        while not stop.is_set():
+            core.apply_pose((4, 3, 2 + i % 2), i % 4)
+            core.apply_fault(FaultUpdate(battery_wh=1400.0 + i % 2))
+            core.status()
+            i += 1
+
+    threads = [threading.Thread(target=hammer, daemon=True) for _ in range(3)]
+    for t in threads:
+        t.start()
+    try:
+        msgs = [core.replan("replan requested") for _ in range(3)]
+    finally:
+        stop.set()
+        for t in threads:
+            t.join(10.0)
+    assert all(m is not None and m.feasible for m in msgs)
+    assert [m.seq for m in msgs if m is not None] == [2, 3, 4]
+    assert core.status().mode == "ready"

@@ -15,7 +15,15 @@ Two layers:
 Threads: rospy runs each subscription and the service in its own thread. Short state
 updates hold the core's state lock; a replan holds the replan lock (one replan at a time,
 plans published in sequence order) and works on a copy of the state, so poses keep flowing
-while it runs. The node starts no thread of its own. The reference is docs/ros.md.
+while it runs. The node starts no thread of its own: the main thread only waits for a signal
+and publishes the ~status that counted inputs left pending (:meth:`AdapterNode.tick`).
+
+Abuse: a callback never raises. Every message is checked whole by its topic's schema
+(auvplan.ros.messages) before anything is applied; a rejected one is counted per topic
+(~status `inputs`) and reported by a warning limited per topic (:class:`WarnLimiter`). A
+message costs bounded time and memory: texts, arrays and numbers have limits, rospy's
+queues have fixed sizes, and the node keeps no per-message record. The reference is
+docs/ros.md.
 """
 
 from __future__ import annotations
@@ -23,8 +31,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import json
-import math
-import re
 import signal
 import sys
 import threading
@@ -50,12 +56,14 @@ from auvplan.ros.messages import (
     PlanMessage,
     StatusMessage,
     WhalePerception,
+    check_stamp,
     emergency_message,
     next_primitive_message,
     parse_fault,
     parse_perception,
     plan_message,
     pose_to_state,
+    show,
 )
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import HEADING_NAMES, Cell
@@ -73,8 +81,12 @@ DEBIAN_PACKAGES = (
 ALGORITHMS: tuple[str, ...] = get_args(Algorithm)
 DEFAULT_LATENCY_BUDGET_S = 1.0
 DEFAULT_FRAME_ID = "grid"
-STATUS_PERIOD_S = 1.0  # poses publish ~status at most this often (phase changes at once)
-WARN_PERIOD_S = 5.0  # a malformed pose is reported once per this period and kind of problem
+STATUS_PERIOD_S = 1.0  # inputs that change no plan publish ~status at most this often
+WARN_BURST = 10  # warnings a topic may log at once ...
+WARN_PERIOD_S = 5.0  # ... then one per this period; the rest are counted
+INPUT_TOPICS = ("~pose", "~odom", "~perception", "~faults")
+QUEUE_SIZE = 100  # rospy's inbound queue of each input topic (messages beyond are dropped)
+REASON_CHARS = 200  # the last rejection's reason kept per topic
 
 
 class RosUnavailable(AuvplanError):
@@ -88,6 +100,65 @@ def ros_missing_message(what: str) -> str:
         "Debian's Python, e.g. from a venv made with "
         "`/usr/bin/python3 -m venv --system-site-packages`."
     )
+
+
+# ---------------------------------------------------------------------- abuse bounds
+class InputStats:
+    """Per input topic: messages accepted, rejected, and the last rejection's reason (fixed
+    topics, fixed-size reasons: bounded memory whatever arrives). Thread-safe."""
+
+    def __init__(self, topics: Sequence[str] = INPUT_TOPICS) -> None:
+        self._lock = threading.Lock()
+        self._accepted = dict.fromkeys(topics, 0)
+        self._rejected = dict.fromkeys(topics, 0)
+        self._last_error = dict.fromkeys(topics, "")
+        self.total = 0
+
+    def accepted(self, topic: str) -> None:
+        with self._lock:
+            self._accepted[topic] += 1
+            self.total += 1
+
+    def rejected(self, topic: str, reason: str) -> None:
+        with self._lock:
+            self._rejected[topic] += 1
+            self._last_error[topic] = reason[:REASON_CHARS]
+            self.total += 1
+
+    def snapshot(self) -> dict[str, dict[str, Any]]:
+        with self._lock:
+            return {
+                t: {"accepted": n, "rejected": self._rejected[t], "last_error": self._last_error[t]}
+                for t, n in self._accepted.items()
+            }
+
+
+class WarnLimiter:
+    """A token bucket per key (a topic): `burst` warnings pass at once, then one per `period`
+    seconds. :meth:`allow` says whether to log and how many were held back since the last
+    one logged. Keys come from a fixed set, so memory stays bounded. Thread-safe."""
+
+    def __init__(
+        self,
+        burst: int = WARN_BURST,
+        period: float = WARN_PERIOD_S,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.burst, self.period, self.clock = burst, period, clock
+        self._lock = threading.Lock()
+        self._buckets: dict[str, tuple[float, float, int]] = {}  # tokens, time, held back
+
+    def allow(self, key: str) -> int | None:
+        """None: do not log; else the number of warnings held back before this one."""
+        now = self.clock()
+        with self._lock:
+            tokens, then, held = self._buckets.get(key, (float(self.burst), now, 0))
+            tokens = min(float(self.burst), tokens + (now - then) / self.period)
+            if tokens < 1.0:
+                self._buckets[key] = (tokens, now, held + 1)
+                return None
+            self._buckets[key] = (tokens - 1.0, now, 0)
+            return held
 
 
 # ---------------------------------------------------------------------- configuration
@@ -173,6 +244,8 @@ class AdapterCore:
         self.last_record: ReplanRecord | None = None
         self._base_plan = mission.operator_plan() or self._default_plan()
         self._whale_key: tuple[Cell, float] | None = None
+        self._pose_stamp = 0.0  # the newest accepted pose's stamp (0: none yet)
+        self.inputs = InputStats()
         self._state = threading.RLock()
         self._replan = threading.Lock()
 
@@ -193,6 +266,10 @@ class AdapterCore:
     def capabilities(self) -> list[str]:
         with self._state:
             return sorted(self.vehicle.capabilities)
+
+    @property
+    def capacity_wh(self) -> float:
+        return self.vehicle.capacity_wh
 
     def status(self) -> StatusMessage:
         with self._state:
@@ -229,6 +306,8 @@ class AdapterCore:
                 world_model_version=self.model.version,
                 latency_budget_s=self.config.latency_budget_s,
                 frame_id=self.config.frame_id,
+                blocked_cells=len(self.model.blocked),
+                inputs=self.inputs.snapshot(),
             )
 
     def _publish_status(self) -> None:
@@ -236,9 +315,17 @@ class AdapterCore:
             self.on_status(self.status())
 
     # ------------------------------------------------------------------ inputs
-    def apply_pose(self, cell: Cell, heading: int) -> bool:
-        """The vehicle's latest pose; True when the mission phase advanced. Never replans."""
+    def apply_pose(self, cell: Cell, heading: int, stamp: float = 0.0, where: str = "pose") -> bool:
+        """The vehicle's latest pose; True when the mission phase advanced. Never replans.
+        A pose stamped (stamp > 0) before the newest stamped pose is out of order: a
+        MessageError, and nothing changes."""
         with self._state:
+            if 0 < stamp < self._pose_stamp:
+                raise MessageError(
+                    f"{where}: stamp {stamp:.3f} is older than the newest pose's "
+                    f"{self._pose_stamp:.3f} (out of order)"
+                )
+            self._pose_stamp = max(self._pose_stamp, stamp)
             if cell != self.vehicle.cell:
                 self.step += 1
             self.vehicle.cell, self.vehicle.heading = cell, heading
@@ -258,45 +345,59 @@ class AdapterCore:
         """Update the world model; the cause of a replan, or None when none is needed."""
         with self._state:
             if isinstance(p, ObstaclePerception):
-                new = set(p.cells) - self.model.blocked
-                self.model.add_blocked(new)
-                if not new or not self.is_pipeline:
-                    return None
-                on_path = self._on_path(new)
-                if not on_path:
-                    return None
-                return (
-                    f"obstacle detected on the planned path: {len(new)} new blocked cells, "
-                    f"{len(on_path)} on the plan (first {list(min(on_path))})"
-                )
+                return self._obstacle(p)
             if isinstance(p, DriftPerception):
-                self.model.feel_current(p.origin, p.cell, p.direction)
-                moved = p.cell != self.vehicle.cell
-                self.vehicle.cell = p.cell
-                if moved:
-                    self.step += 1
-                self._advance_phase()
-                if p.direction is None or not self.is_pipeline:
-                    return None
-                return (
-                    f"deviation: drift {list(p.direction)} felt on the step from "
-                    f"{list(p.origin)}, vehicle at {list(p.cell)}"
-                )
-            assert isinstance(p, WhalePerception)
-            step = self.step if p.step is None else p.step
-            self.step = max(self.step, step)
-            self.model.see_whale(p.cell, step)
-            if self.mission.kind != "whale_tracking" or self.model.whale is None:
-                return None
-            direction, speed = dominant_direction(self.model.whale.velocity)
-            key = (direction, round(speed * 2) / 2)
-            if key == self._whale_key:
-                return None
-            first = self._whale_key is None
-            self._whale_key = key
-            if first:
-                return f"whale perceived at {list(p.cell)}: follow policy"
-            return f"whale course estimate changed to {list(direction)} at {key[1]} cells/step"
+                return self._drift(p)
+            return self._whale(p)
+
+    def _obstacle(self, p: ObstaclePerception) -> str | None:
+        new = set(p.cells) - self.model.blocked
+        self.model.add_blocked(new)
+        if not new or not self.is_pipeline:
+            return None
+        on_path = self._on_path(new)
+        if not on_path:
+            return None
+        return (
+            f"obstacle detected on the planned path: {len(new)} new blocked cells, "
+            f"{len(on_path)} on the plan (first {list(min(on_path))})"
+        )
+
+    def _drift(self, p: DriftPerception) -> str | None:
+        self.model.feel_current(p.origin, p.cell, p.direction)
+        moved = p.cell != self.vehicle.cell
+        self.vehicle.cell = p.cell
+        if moved:
+            self.step += 1
+        self._advance_phase()
+        if p.direction is None or not self.is_pipeline:
+            return None
+        return (
+            f"deviation: drift {list(p.direction)} felt on the step from "
+            f"{list(p.origin)}, vehicle at {list(p.cell)}"
+        )
+
+    def _whale(self, p: WhalePerception) -> str | None:
+        step = self.step if p.step is None else p.step
+        track = self.model.whale
+        if track is not None and step < track.step:
+            raise MessageError(
+                f"perception whale: step {step} is before the last sighting's step "
+                f"{track.step} (out of order)"
+            )
+        self.step = max(self.step, step)
+        self.model.see_whale(p.cell, step)
+        if self.mission.kind != "whale_tracking" or self.model.whale is None:
+            return None
+        direction, speed = dominant_direction(self.model.whale.velocity)
+        key = (direction, round(speed * 2) / 2)
+        if key == self._whale_key:
+            return None
+        first = self._whale_key is None
+        self._whale_key = key
+        if first:
+            return f"whale perceived at {list(p.cell)}: follow policy"
+        return f"whale course estimate changed to {list(direction)} at {key[1]} cells/step"
 
     def apply_fault(self, f: FaultUpdate) -> str | None:
         """Update the vehicle's health; the cause of a replan, or None if nothing changed."""
@@ -454,8 +555,9 @@ class AdapterNode:
         self.ros = ros
         self.rospy = ros.rospy
         self._last_status = 0.0
-        self._warned: dict[tuple[str, str], float] = {}
-        self._warn_lock = threading.Lock()
+        self._status_total = -1  # core.inputs.total when ~status was last published
+        self._status_lock = threading.Lock()  # statuses go out in the order they are made
+        self.limiter = WarnLimiter()
         core.on_plan = self._publish_plan
         core.on_status = self._publish_status
         rp = self.rospy
@@ -467,17 +569,31 @@ class AdapterNode:
 
     def start(self) -> PlanMessage:
         """Publish the initial plan, then listen to the input topics and the service."""
-        self._publish_status(self.core.status())
+        self._publish_status()
         msg = self.core.initial_plan()
         rp, ros = self.rospy, self.ros
         self.subscribers = [
-            rp.Subscriber("~pose", ros.PoseStamped, self._on_pose, queue_size=10),
-            rp.Subscriber("~odom", ros.Odometry, self._on_odom, queue_size=10),
-            rp.Subscriber("~perception", ros.String, self._on_perception, queue_size=100),
-            rp.Subscriber("~faults", ros.String, self._on_faults, queue_size=100),
+            rp.Subscriber(f"~{topic[1:]}", kind, callback, queue_size=QUEUE_SIZE)
+            for topic, kind, callback in (
+                ("~pose", ros.PoseStamped, self._on_pose),
+                ("~odom", ros.Odometry, self._on_odom),
+                ("~perception", ros.String, self._on_perception),
+                ("~faults", ros.String, self._on_faults),
+            )
         ]
         self.service = rp.Service("~replan", ros.Trigger, self._on_replan)
         return msg
+
+    def tick(self) -> None:
+        """The main thread's periodic call: publish ~status when inputs were handled since the
+        last one (poses, rejected messages) and it is STATUS_PERIOD_S old. Never raises."""
+        try:
+            if self.core.inputs.total == self._status_total:
+                return
+            if time.monotonic() - self._last_status >= STATUS_PERIOD_S:
+                self._publish_status()
+        except Exception:
+            self._warn("~status", "cannot publish ~status", traceback.format_exc())
 
     # ------------------------------------------------------------------ outputs
     def _publish_plan(self, msg: PlanMessage) -> None:
@@ -496,85 +612,111 @@ class AdapterNode:
                 f"the latency budget of {self.core.config.latency_budget_s} s"
             )
 
-    def _publish_status(self, status: StatusMessage) -> None:
+    def _publish_status(self, _status: StatusMessage | None = None) -> None:
+        """Publish the core's status as it is now (the one passed in may be older)."""
         if self.rospy.is_shutdown():
             return
-        self._last_status = time.monotonic()
-        self.pub_status.publish(self.ros.String(data=status.to_json()))
+        with self._status_lock:
+            total = self.core.inputs.total
+            status = self.core.status()
+            self._last_status = time.monotonic()
+            self._status_total = total
+            self.pub_status.publish(self.ros.String(data=status.to_json()))
 
     # ------------------------------------------------------------------ inputs
-    def _guard(self, what: str, fn: Callable[[], None], throttle: bool = False) -> None:
-        """Run a callback body: a MessageError is logged as a warning and the message ignored;
-        any other error is logged with its traceback. Nothing escapes to rospy."""
-        rp = self.rospy
+    def _accept(self, topic: str, apply: Callable[[], str | None]) -> tuple[bool, str | None]:
+        """Check and apply one message: (accepted, what it calls for). A rejected message is
+        counted and warned about (rate-limited); nothing escapes to rospy."""
         try:
-            fn()
+            cause = apply()
         except MessageError as exc:
-            text = f"ignored a {what} message: {exc}"
-            if not throttle or self._first_in_a_while(what, str(exc)):
-                rp.logwarn(text)
-        except Exception:
-            rp.logerr(f"error while handling a {what} message:\n{traceback.format_exc()}")
+            self._reject(topic, str(exc))
+            return False, None
+        except Exception as exc:  # a bug, not the sender's fault: the same, with the traceback
+            self._reject(topic, f"{type(exc).__name__}: {show(str(exc))}", traceback.format_exc())
+            return False, None
+        self.core.inputs.accepted(topic)
+        return True, cause
 
-    def _first_in_a_while(self, what: str, problem: str) -> bool:
-        """Poses come fast: warn once per WARN_PERIOD_S for each kind of problem (the
-        problem's text with its numbers left out)."""
-        key = (what, re.sub(r"-?\d+(\.\d+)?", "#", problem))
-        now = time.monotonic()
-        with self._warn_lock:
-            if now - self._warned.get(key, -math.inf) < WARN_PERIOD_S:
-                return False
-            self._warned[key] = now
-            return True
+    def _reject(self, topic: str, reason: str, trace: str = "") -> None:
+        self.core.inputs.rejected(topic, reason)
+        self._warn(topic, f"ignored a {topic} message: {reason}", trace)
 
-    def _pose(self, frame: str, pose: Any, where: str) -> None:
+    def _warn(self, key: str, text: str, trace: str = "") -> None:
+        """Log `text` (with a traceback: as an error) unless `key` has used up its warnings
+        (WarnLimiter); the one logged after a pause says how many were held back."""
+        held = self.limiter.allow(key)
+        if held is None:
+            return
+        if held:
+            text += f" ({held} more {key} warnings held back since the last one)"
+        if trace:
+            self.rospy.logerr(f"{text}\n{trace}")
+        else:
+            self.rospy.logwarn(text)
+
+    def _pose(self, topic: str, header: Any, pose: Any) -> str | None:
+        where = topic[1:]
         p, o = pose.position, pose.orientation
         cell, heading = pose_to_state(
             (p.x, p.y, p.z),
             (o.x, o.y, o.z, o.w),
             self.core.mission.grid,
-            frame,
+            header.frame_id,
             self.core.config.frame_id,
             where,
         )
-        phase_changed = self.core.apply_pose(cell, heading)
-        if phase_changed or time.monotonic() - self._last_status >= STATUS_PERIOD_S:
-            self._publish_status(self.core.status())
+        stamp = check_stamp(header.stamp.to_sec(), self.rospy.get_time(), where)
+        return "phase" if self.core.apply_pose(cell, heading, stamp, where) else None
 
     def _on_pose(self, msg: Any) -> None:
-        self._guard("~pose", lambda: self._pose(msg.header.frame_id, msg.pose, "pose"), True)
+        self._pose_message("~pose", msg.header, msg.pose)
 
     def _on_odom(self, msg: Any) -> None:
-        self._guard("~odom", lambda: self._pose(msg.header.frame_id, msg.pose.pose, "odom"), True)
+        self._pose_message("~odom", msg.header, msg.pose.pose)
+
+    def _pose_message(self, topic: str, header: Any, pose: Any) -> None:
+        _, phase = self._accept(topic, lambda: self._pose(topic, header, pose))
+        if phase:  # other poses: ~status from tick(), at most once per STATUS_PERIOD_S
+            self._publish_status()
 
     def _on_perception(self, msg: Any) -> None:
         received = time.monotonic()
 
-        def body() -> None:
-            p = parse_perception(msg.data, self.core.mission.grid)
-            self._event(self.core.apply_perception(p), received)
+        def apply() -> str | None:
+            return self.core.apply_perception(parse_perception(msg.data, self.core.mission.grid))
 
-        self._guard("~perception", body)
+        ok, cause = self._accept("~perception", apply)
+        if ok:
+            self._event("~perception", cause, received)
 
     def _on_faults(self, msg: Any) -> None:
         received = time.monotonic()
+        core = self.core
 
-        def body() -> None:
-            f = parse_fault(msg.data, self.core.capabilities())
-            cause = self.core.apply_fault(f)
+        def apply() -> str | None:
+            return core.apply_fault(parse_fault(msg.data, core.capabilities(), core.capacity_wh))
+
+        ok, cause = self._accept("~faults", apply)
+        if ok and cause is None:
+            self._info("~faults", f"fault message changes nothing: {show(msg.data, 200)}")
+        if ok:
+            self._event("~faults", cause, received)
+
+    def _info(self, topic: str, text: str) -> None:
+        if self.limiter.allow(f"{topic} info") is not None:
+            self.rospy.loginfo(text)
+
+    def _event(self, topic: str, cause: str | None, received: float) -> None:
+        """After an accepted perception or fault: replan for its cause, or publish ~status."""
+        try:
             if cause is None:
-                self.rospy.loginfo(f"fault message changes nothing: {msg.data}")
-            self._event(cause, received)
-
-        self._guard("~faults", body)
-
-    def _event(self, cause: str | None, received: float) -> None:
-        if cause is None:
-            self._publish_status(self.core.status())
-            return
-        if self.core.replan(cause, received) is None:
-            self.rospy.loginfo(f"emergency surface ordered: not replanning for '{cause}'")
-            self._publish_status(self.core.status())
+                self._publish_status()
+            elif self.core.replan(cause, received) is None:
+                self._info(topic, f"emergency surface ordered: not replanning for '{cause}'")
+                self._publish_status()
+        except Exception:
+            self._warn(topic, f"replan for a {topic} message failed", traceback.format_exc())
 
     def _on_replan(self, _request: Any) -> Any:
         resp = self.ros.TriggerResponse
@@ -720,6 +862,7 @@ def _run(stop: SignalStop, mission: str | None, ros_args: Sequence[str], node_na
         )
         while not stop.requested and not rospy.is_shutdown():
             time.sleep(stop.POLL_S)
+            node.tick()
         return shutdown()
     except KeyboardInterrupt:
         return shutdown()
