@@ -99,9 +99,38 @@ def _stop(proc: subprocess.Popen[bytes], grace: float = 10.0) -> int | None:
     return proc.returncode
 
 
+_SHARED: dict[str, list[Any]] = {}
+
+
+@contextlib.contextmanager
+def _once(key: str, make: Callable[[], contextlib.AbstractContextManager[Any]]) -> Iterator[Any]:
+    """One value per process for a session fixture that other modules import
+    (tests/test_ros_abuse.py): pytest makes one instance per importing module, but there
+    must be one roscore and one rospy node (rospy allows one per process). The last user
+    to finish tears it down."""
+    entry = _SHARED.get(key)
+    if entry is None:
+        cm = make()
+        entry = _SHARED[key] = [cm.__enter__(), 0, cm]
+    entry[1] += 1
+    try:
+        yield entry[0]
+    finally:
+        entry[1] -= 1
+        if entry[1] == 0:
+            del _SHARED[key]
+            entry[2].__exit__(None, None, None)
+
+
 @pytest.fixture(scope="session")
 def ros_master(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """A real roscore on a free port; its URI (also set in os.environ for the session)."""
+    with _once("master", lambda: _roscore(tmp_path_factory)) as uri:
+        yield uri
+
+
+@contextlib.contextmanager
+def _roscore(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     _require_ros()
     import rosgraph
 
@@ -153,11 +182,19 @@ def ros_master(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 @pytest.fixture(scope="session")
 def rospy_client(ros_master: str) -> Iterator[Any]:
     """This test process as an (anonymous) ROS node."""
+    with _once("client", _rospy_node) as rospy:
+        yield rospy
+
+
+@contextlib.contextmanager
+def _rospy_node() -> Iterator[Any]:
     import rospy
 
     rospy.init_node("auvplan_test", anonymous=True, disable_signals=True)
-    yield rospy
-    rospy.signal_shutdown("tests done")
+    try:
+        yield rospy
+    finally:
+        rospy.signal_shutdown("tests done")
 
 
 def _read(path: Path) -> str:
@@ -371,6 +408,7 @@ def test_malformed_messages_are_ignored_with_a_warning(
     from geometry_msgs.msg import PoseStamped
 
     node, plans = _started(start_node, listeners, f"_mission:={MISSION}")
+    status = listeners(node.topic("status"))
     faults = _publisher(rospy_client, node.topic("faults"))
     perception = _publisher(rospy_client, node.topic("perception"))
     pose = _publisher(rospy_client, node.topic("pose"), PoseStamped)
@@ -405,6 +443,14 @@ def test_malformed_messages_are_ignored_with_a_warning(
     )
     assert "[WARN]" in text and "Traceback" not in text
     assert node.proc.poll() is None
+    _, st = status.wait_for(lambda d: d["inputs"]["~pose"]["rejected"] == 1, node=node)
+    assert st["inputs"]["~faults"] == {
+        "accepted": 1,
+        "rejected": 5,
+        "last_error": st["inputs"]["~faults"]["last_error"],
+    }
+    assert st["inputs"]["~perception"]["rejected"] == 3
+    assert "outside the world" in st["inputs"]["~pose"]["last_error"]
 
 
 def test_replan_service_answers_from_the_latest_pose(
