@@ -447,9 +447,19 @@ def _format_validation(err: ValidationError, source: str) -> str:
         )
         value = e.get("input")
         shown = "" if isinstance(value, dict) else f" (got {_show(value)})"
-        msg = _cut(e["msg"].removeprefix("Value error, "), 300)
+        msg = _cut(_message(e), 300)
         problems.append(f"{_path(loc)}: {msg}{shown}")
     return _join(source, problems)
+
+
+def _message(e: Any) -> str:
+    ctx = e.get("ctx") or {}
+    if e.get("type") == "union_tag_invalid":  # pydantic's message quotes the whole tag
+        return (
+            f"Input tag {_show(ctx.get('tag'))} found using {ctx.get('discriminator')} does "
+            f"not match any of the expected tags: {ctx.get('expected_tags')}"
+        )
+    return str(e["msg"]).removeprefix("Value error, ")
 
 
 def _relevant(errors: list[Any]) -> list[Any]:
@@ -516,9 +526,24 @@ class _Refused(yaml.MarkedYAMLError):
 
 
 _MERGE = "tag:yaml.org,2002:merge"
+_SafeLoader: Any = yaml.SafeLoader
+if yaml.__with_libyaml__:  # libyaml's scanner and parser, PyYAML's composer: 7x faster
+    from yaml._yaml import CParser
+
+    class _SafeLoader(  # type: ignore[no-redef]
+        yaml.composer.Composer,
+        CParser,
+        yaml.constructor.SafeConstructor,
+        yaml.resolver.Resolver,
+    ):
+        def __init__(self, stream: str) -> None:
+            CParser.__init__(self, stream)
+            yaml.composer.Composer.__init__(self)
+            yaml.constructor.SafeConstructor.__init__(self)
+            yaml.resolver.Resolver.__init__(self)
 
 
-class _MissionLoader(yaml.SafeLoader):
+class _MissionLoader(_SafeLoader):
     """YAML's safe loader, bounded: nesting at most MAX_DEPTH deep, at most MAX_VALUES
     values (an alias counts as all it stands for, so an alias bomb is refused before it
     grows), no alias inside its own anchor, keys that are names and given once, no tags
