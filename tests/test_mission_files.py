@@ -10,7 +10,10 @@ the example in docs/missions.md is a valid mission file.
 from __future__ import annotations
 
 import copy
+import json
+import math
 import re
+import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -101,6 +104,8 @@ def event(**fields: Any) -> Callable[[dict[str, Any]], None]:
 
 
 ON_ENTER = {"lo": [19, 12, 25], "hi": [21, 14, 29]}
+# a pipeline of axis-aligned legs across a 500-cell world, 210 * 499 + 209 cells long
+ZIGZAG = [[x, y, 27] for y in range(210) for x in ((0, 499) if y % 2 == 0 else (499, 0))]
 
 # (id, base, modification, field path that must start an error line, fragment of the reason)
 BAD_MISSIONS: list[tuple[str, str, Callable[[dict[str, Any]], None], str, str]] = [
@@ -245,6 +250,69 @@ BAD_MISSIONS: list[tuple[str, str, Callable[[dict[str, Any]], None], str, str]] 
      "the band must satisfy 1 <= min <= max < window (6) (got [2, 6])"),
     ("standoff-zero", "whale", put("mission.standoff", [0, 3]), "mission.standoff",
      "must satisfy 1 <= min"),
+    # every number finite and in a physical range; no boolean as a number
+    ("drift-reward-nan", "pipeline", put("mission.rewards", {"drift_1": math.nan}),
+     "mission.rewards.drift_1", "finite number"),
+    ("battery-inf", "pipeline", put("vehicle.battery_wh", math.inf), "vehicle.battery_wh",
+     "finite number"),
+    ("battery-above-1e6", "pipeline", put("vehicle.battery_wh", 2e6), "vehicle.battery_wh",
+     "less than or equal to 1000000"),
+    ("thruster-power-huge", "pipeline", put("vehicle.energy", {"thruster_power_w": 1e9}),
+     "vehicle.energy.thruster_power_w", "less than or equal to 100000"),
+    ("hotel-power-minus-inf", "pipeline", put("vehicle.energy", {"hotel_power_w": -math.inf}),
+     "vehicle.energy.hotel_power_w", "finite number"),
+    ("step-seconds-a-day", "pipeline", put("vehicle.energy", {"step_seconds": 86400}),
+     "vehicle.energy.step_seconds", "less than or equal to 3600"),
+    ("reward-huge", "whale", put("mission.rewards", {"collision": -1e30}),
+     "mission.rewards.collision", "greater than or equal to -1000000"),
+    ("sonar-reward-nan", "pipeline", put("mission.sonar_rewards", {"tracking": math.nan}),
+     "mission.sonar_rewards.tracking", "finite number"),
+    ("max-iter-float-1e30", "pipeline", put("adapter.max_iter", 1e30), "adapter.max_iter",
+     "valid integer"),
+    ("max-iter-int-1e30", "pipeline", put("adapter.max_iter", 10**30), "adapter.max_iter",
+     "less than or equal to 1000000"),
+    ("learning-steps-1e30", "pipeline", put("adapter.learning_steps", 10**30),
+     "adapter.learning_steps", "less than or equal to 1000000000"),
+    ("planning-steps-1e30", "pipeline", put("adapter.planning_steps", 10**30),
+     "adapter.planning_steps", "less than or equal to 1000"),
+    ("planning-margin-1e30", "pipeline", put("adapter.planning_margin", 10**30),
+     "adapter.planning_margin", "less than or equal to 500"),
+    ("epsilon-unreachable", "pipeline", put("adapter.epsilon", 1e-300), "adapter.epsilon",
+     "greater than or equal to 0.000000001"),
+    ("max-steps-boolean", "pipeline", put("max_steps", True), "max_steps", "valid integer"),
+    ("battery-boolean", "pipeline", put("vehicle.battery_wh", True), "vehicle.battery_wh",
+     "valid number"),
+    ("seed-huge", "pipeline", put("seed", 2**64), "seed", "less than or equal to 4294967295"),
+    ("at-step-huge", "pipeline", event(at_step=10**12, kind="camera_fails"),
+     "events[0].at_step", "less than or equal to 1000000"),
+    ("to-index-huge", "pipeline", put("plan", [{"primitive": "trackPipeline", "to_index": 10**9}]),
+     "plan[0].to_index", "less than or equal to 100000"),
+    ("hover-steps-huge", "pipeline", put("plan", [{"primitive": "hover", "steps": 10**15}]),
+     "plan[0].steps", "less than or equal to 1000000"),
+    ("whale-start-step-huge", "whale", put("mission.whale.start_step", 10**12),
+     "mission.whale.start_step", "less than or equal to 1000000"),
+    ("wait-timeout-huge", "whale", put("mission.wait_timeout", 10**12), "mission.wait_timeout",
+     "less than or equal to 1000000"),
+    ("coordinate-huge", "pipeline", put("world.start", [2, 2, 10**20]), "world.start[2]",
+     "less than or equal to 10000"),
+    # strings and lists bounded
+    ("name-too-long", "pipeline", put("name", "x" * 201), "name", "at most 200 characters"),
+    ("description-too-long", "pipeline", put("description", "x" * 10_001), "description",
+     "at most 10000 characters"),
+    ("capability-name-too-long", "pipeline", put("vehicle.extra_capabilities", ["x" * 101]),
+     "vehicle.extra_capabilities[0]", "at most 100 characters"),
+    ("pipeline-too-many-points", "pipeline",
+     put("mission.pipeline", [[5, 5, 27], [6, 5, 27]] * 5001), "mission.pipeline",
+     "at most 10000 items"),
+    ("plan-too-long", "pipeline", put("plan", [{"primitive": "alarm"}] * 10_001), "plan",
+     "at most 10000 items"),
+    ("obstacles-too-many-cells", "pipeline",
+     both(put("world.size", [500, 500, 500]),
+          put("world.obstacles", [{"lo": [0, 0, 28], "hi": [499, 499, 499]}])),
+     "world.obstacles", "at most 200,000"),
+    ("pipeline-too-many-cells", "pipeline",
+     both(put("world.size", [500, 500, 30]), put("mission.pipeline", ZIGZAG)),
+     "mission.pipeline", "at most 100,000"),
 ]
 
 
@@ -306,9 +374,107 @@ def test_the_offending_value_is_shown() -> None:
         parse_mission(data, "bad.yaml")
 
 
+def test_a_quoted_value_is_cut_short() -> None:
+    data = copy.deepcopy(PIPELINE_BASE)
+    data["world"]["start_heading"] = "NE" * 100_000
+    with pytest.raises(MissionError) as info:
+        parse_mission(data, "bad.yaml")
+    message = str(info.value)
+    assert message.startswith("bad.yaml: world.start_heading: ")
+    assert "…" in message and len(message) < 400, message
+
+
+def test_the_list_of_problems_is_capped() -> None:
+    data = copy.deepcopy(PIPELINE_BASE)
+    data["mission"]["pipeline"] = [[99, 99, i] for i in range(500)]
+    with pytest.raises(MissionError) as info:
+        parse_mission(data, "bad.yaml")
+    lines = str(info.value).splitlines()
+    assert len(lines) == 21
+    assert all(line.startswith("bad.yaml: ") for line in lines)
+    assert lines[-1] == "bad.yaml: ... and 480 more problems"
+
+
+def test_an_alias_bomb_of_a_few_hundred_bytes_stays_small(tmp_path: Path) -> None:
+    path = tmp_path / "bomb.yaml"
+    path.write_text(BILLION_LAUGHS, encoding="utf-8")
+    assert path.stat().st_size < 1000
+    tracemalloc.start()
+    try:
+        with pytest.raises(MissionError) as info:
+            load_mission_file(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(str(info.value)) < 200
+    assert peak < 20 * 2**20  # bytes: a memory bound, not a timing
+
+
+def test_merge_keys_and_aliases_within_bounds_load(tmp_path: Path) -> None:
+    text = yaml.safe_dump(PIPELINE_BASE) + (
+        "currents:\n"
+        "  - &c {lo: [0, 0, 0], hi: [3, 3, 3], direction: +x, strength: 0.5}\n"
+        "  - {<<: *c, direction: -x}\n"
+    )
+    path = tmp_path / "merge.yaml"
+    path.write_text(text, encoding="utf-8")
+    spec = load_mission_file(path)
+    assert [c.direction for c in spec.currents] == ["+x", "-x"]
+    assert spec.currents[0].lo == spec.currents[1].lo
+
+
+def _schemas(node: Any) -> list[dict[str, Any]]:
+    """Every sub-schema of a JSON Schema."""
+    if isinstance(node, list):
+        return [s for item in node for s in _schemas(item)]
+    if not isinstance(node, dict):
+        return []
+    return [node, *(s for value in node.values() for s in _schemas(value))]
+
+
+def test_every_number_string_and_list_of_the_schema_is_bounded() -> None:
+    unbounded = []
+    for s in _schemas(MissionFile.model_json_schema()):
+        kind = s.get("type")
+        if kind in ("integer", "number"):
+            bounded = {"minimum", "exclusiveMinimum"} & set(s) and {
+                "maximum",
+                "exclusiveMaximum",
+            } & set(s)
+        elif kind == "string":
+            bounded = "maxLength" in s or "enum" in s or "const" in s
+        else:
+            bounded = kind != "array" or "maxItems" in s
+        if not bounded:
+            unbounded.append(s)
+    assert not unbounded
+
+
+def test_every_bounded_field_says_its_range() -> None:
+    schema = MissionFile.model_json_schema()
+    silent = []
+    for model in [schema, *schema["$defs"].values()]:
+        for name, prop in model.get("properties", {}).items():
+            kinds = {s.get("type") for s in [prop, *prop.get("anyOf", [])]}
+            if kinds & {"integer", "number"} and not re.search(
+                r"[\[(].*, .*[\])]", prop.get("description", "")
+            ):
+                silent.append((model.get("title"), name))
+    assert not silent
+
+
+def test_the_schema_is_strict_json() -> None:
+    json.dumps(MissionFile.model_json_schema(), allow_nan=False)
+
+
 # --------------------------------------------------------------------- files and names
-BAD_FILES: list[tuple[str, str, str]] = [
-    # (id, YAML text, fragment of the message besides the file's path)
+BILLION_LAUGHS = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n' + "".join(
+    f"{c}: &{c} [*{p},*{p},*{p},*{p},*{p},*{p},*{p},*{p},*{p}]\n"
+    for p, c in zip("abcdefgh", "bcdefghi", strict=True)
+)
+
+BAD_FILES: list[tuple[str, str | bytes, str]] = [
+    # (id, YAML text or bytes, fragment of the message besides the file's path)
     ("yaml-syntax-error", "name: x\nworld: {size: [30, 30\nmission: 1\n",
      "invalid YAML at line 3"),
     ("yaml-bad-indent", "name: x\n  mission: y\n", "invalid YAML at line 2"),
@@ -319,15 +485,44 @@ BAD_FILES: list[tuple[str, str, str]] = [
      "mision: Extra inputs are not permitted"),
     ("duplicate-key", "name: x\nseed: 1\nseed: 2\n", "key 'seed' is given twice"),
     ("empty-file", "", "the mission file is empty"),
+    ("only-comments", "# name: x\n", "the mission file is empty"),
+    # hostile files
+    ("billion-laughs", BILLION_LAUGHS, "line 6, column 8: aliases expand the file to more than"),
+    ("recursive-alias", "name: &a [*a]\n", "line 1, column 11: the alias refers to the anchor"),
+    ("deep-list", "name: " + "[" * 1000 + "]" * 1000 + "\n",
+     "line 1, column 70: the file nests deeper than 64 levels"),
+    ("deep-mapping", "name: " + "{a: " * 100 + "1" + "}" * 100 + "\n",
+     "the file nests deeper than 64 levels"),
+    ("deep-through-an-alias", "a: &a " + "[" * 60 + "]" * 60 + "\nname: [[[[[*a]]]]]\n",
+     "line 2, column 12: the alias nests the file deeper than 64 levels"),
+    ("too-many-values", "name: [" + ", ".join(["1"] * 100_001) + "]\n",
+     "the file holds more than 100,000 values"),
+    ("too-large", "name: '" + "x" * (1 << 20) + "'\n", "larger than 1,048,576 bytes"),
+    ("not-utf8", b"name: caf\xe9\n", "line 1, column 10: the file is not UTF-8 text (byte 0xe9"),
+    ("utf16", "name: x\n".encode("utf-16"), "line 1, column 1: the file is not UTF-8 text"),
+    ("binary-garbage", bytes(range(256)) * 4, "the file is not UTF-8 text"),
+    ("nul-byte", "name: x\x00\n", "invalid YAML at line 1, column 8: unacceptable character"),
+    ("complex-key", "? [a, b]\n: 1\nname: x\n",
+     "line 1, column 3: a key must be a name, not a list or a mapping"),
+    ("int-key", "name: x\n1: 2\n", "line 2, column 1: key '1' reads as int 1, not as a name"),
+    ("bool-key", "name: x\non: 2\n", "key 'on' reads as bool True, not as a name; quote it"),
+    ("python-tag", "name: !!python/object/apply:os.system [echo]\n",
+     "line 1, column 7: the tag !!python/object/apply:os.system is not allowed"),
+    ("local-tag", "name: !mine x\n", "the tag !mine is not allowed"),
+    ("integer-of-5000-digits", "name: x\nseed: " + "9" * 5000 + "\n",
+     "line 2, column 7: an integer of 5,000 characters (at most 100)"),
+    ("impossible-date", "name: x\nseed: 2024-02-30\n", "cannot read '2024-02-30' as !!timestamp"),
+    ("bad-int-tag", "name: x\nseed: !!int many\n", "cannot read 'many' as !!int"),
+    ("two-documents", "name: x\n---\nname: y\n", "invalid YAML at line 2"),
 ]
 
 
 @pytest.mark.parametrize(
     ("text", "fragment"), [pytest.param(t, f, id=i) for i, t, f in BAD_FILES]
 )
-def test_a_bad_file_says_where(tmp_path: Path, text: str, fragment: str) -> None:
+def test_a_bad_file_says_where(tmp_path: Path, text: str | bytes, fragment: str) -> None:
     path = tmp_path / "my-mission.yaml"
-    path.write_text(text, encoding="utf-8")
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
     with pytest.raises(MissionError) as info:
         load_mission_file(path)
     message = str(info.value)

@@ -56,6 +56,7 @@ Probability = Annotated[float, Strict(), Field(ge=0.0, le=1.0)]
 Reward = Annotated[float, Strict(), Field(ge=-MAX_REWARD, le=MAX_REWARD)]
 Steps = Annotated[int, Strict(), Field(ge=1, le=MAX_STEPS)]
 CapabilityName = Annotated[str, Field(min_length=1, max_length=100)]
+Band = Annotated[int, Strict(), Field(ge=0, le=12)]  # the window check says the rest
 
 
 class MissionError(AuvplanError):
@@ -68,6 +69,7 @@ class _Strict(BaseModel):
 
 _REWARD_RANGE = "; in [-1e6, 1e6]"
 _STEPS_RANGE = f"; an int in [1, {MAX_STEPS:,}]"
+_CELL = "a cell coordinate; in [0, the world's size on its axis)"
 
 
 class Box(_Strict):
@@ -229,7 +231,7 @@ class WhaleMission(_Strict):
     whale: WhaleSpec
     area: Box
     window: Int = Field(default=6, ge=3, le=12, description="cells; an int in [3, 12]")
-    standoff: tuple[Int, Int] = Field(
+    standoff: tuple[Band, Band] = Field(
         default=(2, 3), description="[min, max] cells, 1 <= min <= max < window"
     )
     track_timeout: Steps = Field(
@@ -321,12 +323,15 @@ class PrimitiveSpec(_Strict):
         "stopVehicle",
         "alarm",
     ]
-    x: Coordinate | None = Field(default=None, description="a cell coordinate inside the world")
-    y: Coordinate | None = Field(default=None, description="a cell coordinate inside the world")
-    z: Coordinate | None = Field(default=None, description="a cell coordinate inside the world")
+    x: Coordinate | None = Field(default=None, description=_CELL)
+    y: Coordinate | None = Field(default=None, description=_CELL)
+    z: Coordinate | None = Field(default=None, description=_CELL)
     heading: Heading | None = None
     to_index: Int | None = Field(
-        default=None, ge=0, le=MAX_PATH_CELLS, description="a pipeline cell index, from 0"
+        default=None,
+        ge=0,
+        le=MAX_PATH_CELLS,
+        description="a pipeline cell index, from 0; in [0, the pipeline's length in cells]",
     )
     sensor: Literal["camera", "imaging_sonar"] | None = None
     steps: Steps | None = Field(default=None, description=f"an int in [1, {MAX_STEPS:,}]")
@@ -406,6 +411,7 @@ _SHOW = reprlib.Repr()
 _SHOW.maxstring = _SHOW.maxother = _SHOW.maxlong = SHOW_CHARS
 _SHOW.maxlist = _SHOW.maxtuple = _SHOW.maxdict = _SHOW.maxset = 6
 _SHOW.maxlevel = 3
+_SHOW.fillvalue = "…"
 
 
 def _show(value: Any) -> str:
