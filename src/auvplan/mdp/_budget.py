@@ -2,14 +2,17 @@
 
 An algorithm given ``time_limit_s`` runs its compiled kernel in *chunks* of work units
 (sweeps, backups, improvement steps, learning steps), each chunk warm-started from the
-state the last one left, and stops at the first chunk boundary after the limit has passed.
-The kernels carry their whole state between calls, so a chunked run that is not stopped
-computes exactly what one uninterrupted call computes, bit for bit.
+state the last one left, and stops at the first chunk boundary where the limit has passed
+or the next chunk (even of one unit) would end after it. The kernels carry their whole
+state between calls, so a chunked run that is not stopped computes exactly what one
+uninterrupted call computes, bit for bit.
 
 Chunk sizes adapt to the measured cost of a unit: the first chunk is small, and each later
-one is sized to take at most ``CHUNK_FRACTION`` of the limit (and never more than the time
-left), so a run overshoots its limit by at most about that share, and a run that is far
-from its limit makes only a few calls more than an unlimited one.
+one is sized to take at most ``CHUNK_FRACTION`` of the limit and to end before it, keeping
+back the time of the work that follows the loop (``tail``: e.g. value iteration's final
+Q / policy pass, about two sweeps). So a run overshoots its limit only by the error of that
+prediction (the first chunk aside: one unit is always done), and a run that is far from its
+limit makes only a few calls more than an unlimited one.
 
 Without a limit (``time_limit_s=None``) the work runs in one call, as it always has.
 """
@@ -61,23 +64,42 @@ class Budget:
     def expired(self) -> bool:
         return time.perf_counter() >= self.deadline
 
-    def next_chunk(self, seconds_per_unit: float, remaining: int) -> int:
-        """Units for the next chunk: CHUNK_FRACTION of the limit at the measured cost, no
-        more than the time left allows, at least 1 and at most ``remaining``."""
+    def room_for(self, seconds: float) -> bool:
+        """Does work of `seconds` still end before the deadline?"""
+        return time.perf_counter() + seconds <= self.deadline
+
+    def next_chunk(
+        self, seconds_per_unit: float, remaining: int, tail: float = 0.0, tail_s: float = 0.0
+    ) -> int:
+        """Units for the next chunk: CHUNK_FRACTION of the limit at the measured cost, at
+        most ``remaining``, ending before the deadline less the time kept for the work after
+        the loop (``tail`` units plus ``tail_s`` seconds); 0 when not even one unit fits
+        (then the run stops)."""
         assert self.limit is not None
-        target = min(CHUNK_FRACTION * self.limit, self.deadline - time.perf_counter())
-        if seconds_per_unit <= 0.0:
+        per = max(seconds_per_unit, 0.0)
+        left = self.deadline - time.perf_counter() - tail * per - tail_s
+        if left <= 0.0 or left < per:
+            return 0
+        if per == 0.0:
             return remaining
-        n = int(target / seconds_per_unit)
+        n = int(min(CHUNK_FRACTION * self.limit, left) / per)
         return max(1, min(remaining, n))
 
 
-def run_chunked(work: Work, total: int, budget: Budget, first: int = 1) -> tuple[int, bool, bool]:
+def run_chunked(
+    work: Work,
+    total: int,
+    budget: Budget,
+    first: int = 1,
+    tail: float = 0.0,
+    tail_s: float = 0.0,
+) -> tuple[int, bool, bool]:
     """Run ``work`` for up to ``total`` units within ``budget``.
 
     Without a limit: one call ``work(total)``. With one: a first chunk of ``first`` units,
-    then chunks sized by :meth:`Budget.next_chunk`, until the work is finished, ``total``
-    units are done, or the deadline has passed at a chunk boundary.
+    then chunks sized by :meth:`Budget.next_chunk` (``tail`` units and ``tail_s`` seconds:
+    the time to keep for the work after this loop), until the work is finished, ``total``
+    units are done, or no further chunk fits before the deadline.
     Returns (units done, finished, stopped by the time limit).
     """
     if not budget.limited:
@@ -91,6 +113,6 @@ def run_chunked(work: Work, total: int, budget: Budget, first: int = 1) -> tuple
         done += d
         if finished or done >= total:
             return done, finished, False
-        if budget.expired():
+        n = budget.next_chunk(elapsed / max(d, 1), total - done, tail, tail_s)
+        if n == 0:
             return done, False, True
-        n = budget.next_chunk(elapsed / max(d, 1), total - done)

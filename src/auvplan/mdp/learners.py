@@ -23,9 +23,10 @@ state) gives bit-identical results, with or without a ``progress`` callback.
 
 ``time_limit_s`` bounds a run's wall-clock time: the kernel then runs in chunks of steps
 (sized to a few per cent of the limit, see :mod:`auvplan.mdp._budget`) and the run stops at
-the first chunk boundary after the limit, with ``stopped_by="time_limit"`` and ``steps``
-the steps actually taken. The chunks carry the whole learner state, so a run that finishes
-within its limit is bit-identical to an unlimited one.
+the first chunk boundary where the next chunk would end after the limit, with
+``stopped_by="time_limit"`` and ``steps`` the steps actually taken. The chunks carry the
+whole learner state, so a run that finishes within its limit is bit-identical to an
+unlimited one.
 
 See docs/learners.md for the update equations, exploration, schedules and the Dyna model.
 """
@@ -542,8 +543,9 @@ def q_learning(
         are set to 0).
     progress : called with the number of steps done after every ``PROGRESS_CHUNK`` steps
         and at the end; the results do not depend on it.
-    time_limit_s : wall-clock limit in seconds, or None (no limit). Once it has passed the
-        run stops at the next chunk boundary and returns what it learned so far, with
+    time_limit_s : wall-clock limit in seconds, or None (no limit). The run stops at the
+        chunk boundary where the next chunk would end after it and returns what it learned
+        so far, with
         ``steps`` < ``n_steps`` and ``stopped_by="time_limit"``; a run that ends within the
         limit is bit-identical to an unlimited one (see the module docstring).
     """

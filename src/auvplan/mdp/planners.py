@@ -207,6 +207,9 @@ def _greedy_q(
     return Q, policy, float(residual)
 
 
+#: The Q / policy pass after the sweeps costs about this many sweeps (it writes Q).
+FINAL_PASS_SWEEPS = 2.0
+
 VIKernel = Callable[[NDArray[np.float64], float, int, int], tuple[Any, Any, Any]]
 """``run(V, threshold, n, first_sweep)`` -> (V after at most n sweeps, sweeps, last change)."""
 
@@ -248,7 +251,7 @@ def _iterate_values(
         it += int(done)
         return int(done), bool(delta < threshold)
 
-    _, finished, timed = run_chunked(work, n_max, budget)
+    _, finished, timed = run_chunked(work, n_max, budget, tail=FINAL_PASS_SWEEPS)
     return V, it, float(delta), _why(finished, timed)
 
 
@@ -305,9 +308,10 @@ def value_iteration(
     time_limit_s : wall-clock limit of the call in seconds, or None (no limit). With a
         limit the sweeps run in chunks (see :mod:`auvplan.mdp._budget`), each started from
         the last chunk's V, so a run that converges within the limit returns exactly what an
-        unlimited one does; once the limit has passed it stops at the next chunk boundary
-        (at least one sweep is always made) and returns the V reached and its greedy policy
-        with ``converged=False`` and ``stopped_by="time_limit"``.
+        unlimited one does; it stops at the chunk boundary where the next sweep would end
+        after the limit (less the final Q / policy pass; at least one sweep is always made)
+        and returns the V reached and its greedy policy with ``converged=False`` and
+        ``stopped_by="time_limit"``.
     """
     start = time.perf_counter()
     gamma = _require_discounted(mdp, "value_iteration")
@@ -487,9 +491,10 @@ def policy_iteration(
     V = T V_n has ||V - V*|| < epsilon.
 
     ``time_limit_s`` (seconds, or None for no limit) is checked after every improvement
-    step (the chunk of this planner): once it has passed, the last evaluated policy is
-    returned with its values, ``converged=False`` and ``stopped_by="time_limit"``. One
-    step is always made, and a run within the limit is exactly an unlimited run.
+    step (the chunk of this planner): when another step, timed as the last one, would end
+    after it, the last evaluated policy is returned with its values, ``converged=False``
+    and ``stopped_by="time_limit"``. One step is always made, and a run within the limit
+    is exactly an unlimited run.
 
     gamma = 1 raises MDPError. ``policy0`` defaults to the greedy policy for V = 0
     (argmax_a R(s, a)).
@@ -535,6 +540,7 @@ def _howard(mdp: TabularMDP, pi: NDArray[np.intp], n_max: int, budget: Budget) -
     it = 0
     while True:
         it += 1
+        t = time.perf_counter()
         V = _evaluate(mdp, pi)
         Q = mdp.q_values(V)
         new_pi = _improve(Q, pi)
@@ -542,7 +548,7 @@ def _howard(mdp: TabularMDP, pi: NDArray[np.intp], n_max: int, budget: Budget) -
             return V, Q, pi, it, CONVERGED
         if it >= n_max:
             return V, Q, pi, it, MAX_ITER  # the last evaluated policy, consistent with V, Q
-        if budget.expired():
+        if not budget.room_for(time.perf_counter() - t):
             return V, Q, pi, it, TIME_LIMIT
         pi = new_pi
 
@@ -561,6 +567,7 @@ def _modified_pi(
     why, it = MAX_ITER, 0
     while it < n_max:
         it += 1
+        t = time.perf_counter()
         Q = mdp.q_values(V)
         u = Q.max(axis=1)
         pi = _improve(Q, pi)
@@ -568,7 +575,7 @@ def _modified_pi(
             V, why = u, CONVERGED
             break
         V = _kernels.policy_sweeps(mdp.next_state, mdp.prob, mdp.reward, gamma, pi, u, m)
-        if budget.expired() and it < n_max:
+        if it < n_max and not budget.room_for(time.perf_counter() - t):
             why = TIME_LIMIT
             break
     Q = mdp.q_values(V)
@@ -646,8 +653,9 @@ def relative_value_iteration(
     optimal gains the span does not shrink and ``converged`` is False at ``max_iter``.
 
     ``time_limit_s`` (seconds, or None) runs the sweeps in chunks as
-    :func:`value_iteration` does and stops at a chunk boundary once it has passed
-    (``stopped_by="time_limit"``); within the limit the result is an unlimited run's.
+    :func:`value_iteration` does and stops at the chunk boundary where the next sweep
+    would end after it (``stopped_by="time_limit"``); within the limit the result is an
+    unlimited run's.
     """
     start = time.perf_counter()
     budget = Budget(check_time_limit(time_limit_s), start)
@@ -703,7 +711,7 @@ def _relative_sweeps(
         it += int(done)
         return int(done), bool(dmax - dmin < eps)
 
-    _, finished, timed = run_chunked(work, n_max, budget)
+    _, finished, timed = run_chunked(work, n_max, budget, tail=FINAL_PASS_SWEEPS)
     return h, it, float(dmin), float(dmax), _why(finished, timed)
 
 
@@ -744,8 +752,9 @@ def prioritized_sweeping(
     (None: 1000 S + 10^6). gamma = 1 raises MDPError.
 
     ``time_limit_s`` (seconds, or None) runs the backups in chunks that keep the heap
-    between them (so a run within the limit is exactly an unlimited run) and stops at a
-    chunk boundary once it has passed, with ``stopped_by="time_limit"``.
+    between them (so a run within the limit is exactly an unlimited run) and stops at the
+    chunk boundary where the next backups would end after it, with
+    ``stopped_by="time_limit"``.
     """
     start = time.perf_counter()
     gamma = _require_discounted(mdp, "prioritized_sweeping")
@@ -786,7 +795,9 @@ def _sweep_by_priority(
 ) -> tuple[NDArray[np.float64], int, float, str]:
     """The prioritized backups in chunks; the heap lives across them."""
     ns, pr, rw, gamma = mdp.next_state, mdp.prob, mdp.reward, mdp.gamma
+    t = time.perf_counter()
     V, key, heap, pos = _kernels.ps_init(ns, pr, rw, gamma, v0)
+    tail_s = FINAL_PASS_SWEEPS * (time.perf_counter() - t)  # ps_init is about one sweep
     top = np.inf
 
     def work(n: int) -> tuple[int, bool]:
@@ -794,5 +805,5 @@ def _sweep_by_priority(
         done, top = _kernels.ps_run(ns, pr, rw, gamma, V, key, heap, pos, ptr, idx, threshold, n)
         return int(done), bool(top < threshold)
 
-    updates, finished, timed = run_chunked(work, cap, budget, PS_FIRST_CHUNK)
+    updates, finished, timed = run_chunked(work, cap, budget, PS_FIRST_CHUNK, tail_s=tail_s)
     return V, updates, float(top), _why(finished, timed)
