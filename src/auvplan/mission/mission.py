@@ -95,9 +95,13 @@ class Mission:
         )
 
     def new_world_model(self) -> WorldModel:
-        blocked = {c for ob in self.charted_obstacles for c in ob.cells}
+        """The vehicle's belief at the start: the grid, the charted pipeline and the charted
+        obstacles (filled box by box into the model's occupancy grid)."""
         spread = self.spec.adapter.current_spread
-        return WorldModel(self.grid, pipeline=self.pipeline, blocked=blocked, current_spread=spread)
+        model = WorldModel(self.grid, pipeline=self.pipeline, current_spread=spread)
+        for ob in self.charted_obstacles:
+            model.blocked.add_box(ob.lo, ob.hi)
+        return model
 
     def new_vehicle(self) -> VehicleState:
         v = self.spec.vehicle

@@ -10,9 +10,10 @@ up, down, and hover (station keeping).
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Iterator, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -116,12 +117,62 @@ class Grid:
         return np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1).astype(np.int64)
 
     def occupancy(self, cells: Collection[Cell]) -> NDArray[np.bool_]:
-        """A boolean (nx, ny, nz) array, True at the given cells."""
-        occ = np.zeros(self.shape, dtype=bool)
-        if cells:
-            arr = np.array(sorted(cells), dtype=np.int64)
-            occ[arr[:, 0], arr[:, 1], arr[:, 2]] = True
-        return occ
+        """A boolean (nx, ny, nz) array, True at the given cells (a copy of an Occupancy's
+        array; a box is filled as a slice; cells outside the grid are left out)."""
+        from auvplan.world.occupancy import Occupancy
+
+        return Occupancy.of(self.shape, cells).array.copy()
+
+
+@dataclass(frozen=True)
+class BoxCells(Sequence[Cell]):
+    """The cells of the inclusive box lo..hi, in (x, y, z) order, without listing them: a
+    read-only sequence (len, index, iteration, ``in``) whose memory does not grow with the
+    box. An :class:`~auvplan.world.occupancy.Occupancy` fills it as one slice."""
+
+    lo: Cell
+    hi: Cell
+
+    @property
+    def shape(self) -> Cell:
+        return (
+            max(0, self.hi[0] - self.lo[0] + 1),
+            max(0, self.hi[1] - self.lo[1] + 1),
+            max(0, self.hi[2] - self.lo[2] + 1),
+        )
+
+    def __len__(self) -> int:
+        nx, ny, nz = self.shape
+        return nx * ny * nz
+
+    @overload
+    def __getitem__(self, i: int) -> Cell: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[Cell]: ...
+    def __getitem__(self, i: int | slice) -> Cell | list[Cell]:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        n = len(self)
+        j = i + n if i < 0 else i
+        if not 0 <= j < n:
+            raise IndexError(f"box cell index {i} out of range for {n} cells")
+        _, ny, nz = self.shape
+        x, yz = divmod(j, ny * nz)
+        y, z = divmod(yz, nz)
+        return (self.lo[0] + x, self.lo[1] + y, self.lo[2] + z)
+
+    def __iter__(self) -> Iterator[Cell]:
+        lo, hi = self.lo, self.hi
+        for x in range(lo[0], hi[0] + 1):
+            for y in range(lo[1], hi[1] + 1):
+                for z in range(lo[2], hi[2] + 1):
+                    yield (x, y, z)
+
+    def __contains__(self, cell: object) -> bool:
+        try:
+            return all(self.lo[i] <= cell[i] <= self.hi[i] for i in range(3))  # type: ignore[index]
+        except (TypeError, IndexError):
+            return False
 
 
 def box_cells(lo: Cell, hi: Cell) -> list[Cell]:

@@ -4,17 +4,26 @@ It starts from the mission description (the grid, the charted pipeline, known ob
 and grows with perceptions: obstacles seen by the sonar, currents felt as drift, the whale's
 last sighting. `version` increases whenever the belief changes in a way that can change a
 plan, so the executive knows when the plan it runs was made on an outdated model.
+
+Known obstacles are an :class:`~auvplan.world.occupancy.Occupancy` (one bool per cell, with
+the API of a set of cells), so a world of 500^3 cells with a large charted obstacle holds
+its belief in bounded memory; assigning any iterable of cells to ``blocked`` converts it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from auvplan.world.grid import Cell, Grid, chebyshev
+from auvplan.world.grid import Cell, Grid
 from auvplan.world.objects import Pipeline
+from auvplan.world.occupancy import OccupancyField
+
+#: The strength assumed for a believed current cell, at least (a felt current is real).
+MIN_BELIEVED_STRENGTH = 0.05
 
 
 @dataclass
@@ -44,6 +53,18 @@ class BelievedCurrent:
         self.visits[cell] = self.visits.get(cell, 0) + 1
         if pushed:
             self.pushes[cell] = self.pushes.get(cell, 0) + 1
+
+    def field(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """The believed cells, sorted (m, 3), and each one's strength, at least
+        MIN_BELIEVED_STRENGTH."""
+        cells = sorted(self.cells)
+        default = self.strength  # for believed cells not visited yet
+        measured = [
+            self.pushes.get(c, 0) / self.visits[c] if c in self.visits else default
+            for c in cells
+        ]
+        arr = np.array(cells, dtype=np.int64).reshape(-1, 3)
+        return arr, np.maximum(np.asarray(measured, dtype=np.float64), MIN_BELIEVED_STRENGTH)
 
 
 @dataclass
@@ -92,18 +113,17 @@ class WhaleTrack:
 class WorldModel:
     grid: Grid
     pipeline: Pipeline | None = None
-    blocked: set[Cell] = field(default_factory=set)
+    blocked: OccupancyField = OccupancyField()  # noqa: RUF009 - a descriptor: converts sets
     currents: list[BelievedCurrent] = field(default_factory=list)
     current_spread: int = 1
     whale: WhaleTrack | None = None
     version: int = 0
 
     # ---------------------------------------------------------------- updates
-    def add_blocked(self, cells: set[Cell]) -> bool:
+    def add_blocked(self, cells: Iterable[Cell]) -> bool:
         """Record obstacle cells seen by the sonar; True if any is new."""
-        new = cells - self.blocked
+        new = self.blocked.update(cells)
         if new:
-            self.blocked |= new
             self.version += 1
         return bool(new)
 
@@ -153,23 +173,52 @@ class WorldModel:
     def is_blocked(self, cell: Cell) -> bool:
         return cell in self.blocked or not self.grid.contains(cell)
 
-    def current_fields(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-        """Per-cell believed current: direction (n_cells, 3) and strength (n_cells,)."""
-        n = self.grid.n_cells
+    def has_currents(self) -> bool:
+        """Does the model believe in a current anywhere?"""
+        return any(cur.cells for cur in self.currents)
+
+    def current_fields(
+        self, lo: Cell | None = None, hi: Cell | None = None
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Believed current of every cell of the inclusive box lo..hi (default: the whole
+        grid), in the box's flat (x, y, z) order: direction (m, 3) and strength (m,), 0 where
+        none is believed. Only the box is allocated (a planning box, not the whole grid)."""
+        lo = (0, 0, 0) if lo is None else lo
+        hi = (self.grid.nx - 1, self.grid.ny - 1, self.grid.nz - 1) if hi is None else hi
+        shape = np.array([hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1])
+        n = int(shape.prod())
         direction = np.zeros((n, 3), dtype=np.int64)
         strength = np.zeros(n, dtype=np.float64)
         for cur in self.currents:
             if not cur.cells:
                 continue
-            cells = sorted(cur.cells)
-            idx = self.grid.cell_index(np.array(cells))
+            cells, values = cur.field()
+            rel = cells - np.asarray(lo, dtype=np.int64)
+            inside = np.all((rel >= 0) & (rel < shape), axis=1)
+            r = rel[inside]
+            idx = (r[:, 0] * shape[1] + r[:, 1]) * shape[2] + r[:, 2]
             direction[idx] = cur.direction
-            default = cur.strength  # for believed cells not visited yet
-            measured = [
-                cur.pushes.get(c, 0) / cur.visits[c] if c in cur.visits else default for c in cells
-            ]
-            strength[idx] = np.maximum(measured, 0.05)
+            strength[idx] = values[inside]
+        return direction, strength
+
+    def currents_at(
+        self, cells: NDArray[np.integer]
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Believed current (direction (n, 3), strength (n,)) at each of the cells (n, 3)."""
+        query = self.grid.cell_index(np.asarray(cells, dtype=np.int64).reshape(-1, 3))
+        direction = np.zeros((len(query), 3), dtype=np.int64)
+        strength = np.zeros(len(query), dtype=np.float64)
+        for cur in self.currents:
+            if not cur.cells:
+                continue
+            believed, values = cur.field()
+            flat = self.grid.cell_index(believed)  # sorted, as the cells are
+            pos = np.minimum(np.searchsorted(flat, query), len(flat) - 1)
+            hit = flat[pos] == query
+            direction[hit] = cur.direction
+            strength[hit] = values[pos[hit]]
         return direction, strength
 
     def near_blocked(self, cell: Cell, radius: int) -> bool:
-        return any(chebyshev(cell, b) <= radius for b in self.blocked)
+        """Is a known obstacle within Chebyshev ``radius`` of the cell? (a local look)"""
+        return self.blocked.any_within(cell, radius)

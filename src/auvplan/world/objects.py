@@ -12,7 +12,7 @@ from itertools import pairwise
 import numpy as np
 from numpy.typing import NDArray
 
-from auvplan.world.grid import Cell, box_cells
+from auvplan.world.grid import BoxCells, Cell
 
 DIRECTIONS: dict[str, Cell] = {
     "+x": (1, 0, 0),
@@ -129,21 +129,23 @@ class Current:
         return np.all((c >= lo) & (c <= hi), axis=-1)
 
     @property
-    def cells(self) -> list[Cell]:
-        return box_cells(self.lo, self.hi)
+    def cells(self) -> BoxCells:
+        """The box's cells, as a lazy sequence (a box can hold millions)."""
+        return BoxCells(self.lo, self.hi)
 
 
 @dataclass(frozen=True)
 class Obstacle:
-    """Blocked cells: an inclusive box."""
+    """Blocked cells: an inclusive box. Use the box (``lo``, ``hi``) where you can:
+    ``cells`` is a lazy sequence, and an Occupancy fills it as one slice."""
 
     lo: Cell
     hi: Cell
     name: str = "obstacle"
 
     @property
-    def cells(self) -> list[Cell]:
-        return box_cells(self.lo, self.hi)
+    def cells(self) -> BoxCells:
+        return BoxCells(self.lo, self.hi)
 
 
 @dataclass(frozen=True)

@@ -11,11 +11,13 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
 
 from auvplan.world.grid import HEADING_VECTORS, Cell, chebyshev
+from auvplan.world.occupancy import Occupancy
 
 
 @dataclass(frozen=True)
@@ -47,5 +49,9 @@ class Camera:
 class ImagingSonar:
     range_cells: int = 4
 
-    def detect(self, cell: Cell, blocked: set[Cell]) -> set[Cell]:
+    def detect(self, cell: Cell, blocked: Collection[Cell]) -> set[Cell]:
+        """The blocked cells within range: of an Occupancy, only the cube of cells within
+        range is looked at (a local slice), never the whole grid."""
+        if isinstance(blocked, Occupancy):
+            return blocked.cells_within(cell, self.range_cells)
         return {b for b in blocked if chebyshev(cell, b) <= self.range_cells}

@@ -3,6 +3,9 @@
 The mission adapter never reads this object: it plans on the vehicle's
 :class:`~auvplan.world.model.WorldModel`. Scripted events change the truth while a mission
 runs (a current appears, an obstacle is dropped on the track).
+
+Blocked cells are an :class:`~auvplan.world.occupancy.Occupancy` (one bool per cell, the
+API of a set), filled box by box from the obstacles, never cell by cell.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import numpy as np
 
 from auvplan.world.grid import Cell, Grid, action_effect
 from auvplan.world.objects import Current, Obstacle, Pipeline, Whale
+from auvplan.world.occupancy import OccupancyField
 
 
 @dataclass
@@ -33,15 +37,16 @@ class WorldTruth:
     currents: list[Current] = field(default_factory=list)
     obstacles: list[Obstacle] = field(default_factory=list)
     whale: Whale | None = None
-    blocked: set[Cell] = field(default_factory=set)
+    blocked: OccupancyField = OccupancyField()  # noqa: RUF009 - a descriptor: converts sets
 
     def __post_init__(self) -> None:
         for ob in self.obstacles:
-            self.blocked.update(ob.cells)
+            self.blocked.add_box(ob.lo, ob.hi)
 
-    def add_obstacle(self, obstacle: Obstacle) -> None:
+    def add_obstacle(self, obstacle: Obstacle, keep_free: Cell | None = None) -> None:
+        """Add an obstacle's box; ``keep_free`` (the vehicle's cell) stays free."""
         self.obstacles.append(obstacle)
-        self.blocked.update(obstacle.cells)
+        self.blocked.add_box(obstacle.lo, obstacle.hi, keep_free)
 
     def add_current(self, current: Current) -> None:
         self.currents.append(current)
