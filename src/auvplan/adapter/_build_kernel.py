@@ -88,19 +88,17 @@ def write_rows(
 @njit(cache=True)
 def box_neighbours(cells, own, moves, lo, box_shape, blocked):  # pragma: no cover - compiled
     """(m, len(moves)) box-local index reached from each cell by each unit move; a move out
-    of the grid or the box, or into a blocked cell, stays at the cell (`own`)."""
-    gx, gy, gz = blocked.shape
+    of the box (which lies inside the grid), or into a blocked cell, stays at the cell
+    (`own`). `blocked` is the box's own occupancy (box_shape), indexed box-locally."""
     bx, by, bz = box_shape
     out = np.empty((cells.shape[0], moves.shape[0]), dtype=np.int64)
     for i in range(cells.shape[0]):
         for d in range(moves.shape[0]):
-            x = cells[i, 0] + moves[d, 0]
-            y = cells[i, 1] + moves[d, 1]
-            z = cells[i, 2] + moves[d, 2]
-            rx, ry, rz = x - lo[0], y - lo[1], z - lo[2]
-            ok = 0 <= x < gx and 0 <= y < gy and 0 <= z < gz
-            ok = ok and 0 <= rx < bx and 0 <= ry < by and 0 <= rz < bz
-            if ok and not blocked[x, y, z]:
+            rx = cells[i, 0] + moves[d, 0] - lo[0]
+            ry = cells[i, 1] + moves[d, 1] - lo[1]
+            rz = cells[i, 2] + moves[d, 2] - lo[2]
+            ok = 0 <= rx < bx and 0 <= ry < by and 0 <= rz < bz
+            if ok and not blocked[rx, ry, rz]:
                 out[i, d] = (rx * by + ry) * bz + rz
             else:
                 out[i, d] = own[i]

@@ -3,6 +3,14 @@
 This is the deliberative layer's replanner (thesis figure 4.4, "Replan"). It sees only the
 vehicle's world model, never the simulator's truth. Each call is recorded (cause, step,
 seconds, states, algorithm, plan length) so the executive can log it.
+
+Every call is bounded. In time: ``adapter.time_budget_s`` covers the whole call (model
+update, solve, plan extraction); the solver gets what is left of it as its
+``time_limit_s``, and when it runs out the adapter uses the greedy policy of the values
+reached if its rollout reaches the goal, or reports no plan, saying that the budget ran
+out. In memory: the pipeline MDP is planned in the largest region whose estimated model
+fits ``adapter.memory_limit_mb`` (see adapter/budget.py), or refused with a reason that
+names the settings.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from auvplan.adapter.budget import Region, planning_region
 from auvplan.adapter.pipeline import (
     PipelineMDP,
     PipelineModelCache,
@@ -24,6 +33,7 @@ from auvplan.adapter.pipeline import (
 from auvplan.adapter.record import ReplanRecord
 from auvplan.adapter.whale import WhaleMDP, WhaleRewardSpec, build_whale_mdp, dominant_direction
 from auvplan.mdp import TabularMDP, policy_iteration, prioritized_sweeping, value_iteration
+from auvplan.mdp._budget import TIME_LIMIT
 from auvplan.mdp.learners import dyna_q, q_learning
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive
@@ -42,6 +52,7 @@ class Solution:
     policy: NDArray[np.intp]
     V: NDArray[np.float64] | None
     iterations: int
+    out_of_time: bool = False
 
 
 @dataclass
@@ -65,28 +76,35 @@ def solve(
     seed: int,
     V0: Any = None,
     progress: Callable[[int], None] | None = None,
+    time_limit_s: float | None = None,
 ) -> Solution:
     """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`);
-    `progress` receives the steps done by a learner (planners ignore it)."""
+    `progress` receives the steps done by a learner (planners ignore it); `time_limit_s`
+    bounds the solve (None: no bound), and ``out_of_time`` says it stopped the solver."""
+    alg, t = spec.algorithm, time_limit_s
+    if alg in ("value_iteration", "gauss_seidel"):
+        kw: dict[str, Any] = {"V0": V0}
+        if alg == "gauss_seidel":  # symmetric sweeps, rising from a lower bound of V*
+            kw = {"variant": "symmetric-gauss-seidel", "V0": GS_START}
+        r = value_iteration(mdp, epsilon=spec.epsilon, max_iter=spec.max_iter, time_limit_s=t, **kw)
+    elif alg == "policy_iteration":
+        r = policy_iteration(mdp, max_iter=spec.max_iter, time_limit_s=t)
+    elif alg == "prioritized_sweeping":
+        r = prioritized_sweeping(mdp, epsilon=spec.epsilon, V0=V0, time_limit_s=t)
+    else:
+        return _learn(mdp, spec, start, seed, progress, t)
+    return Solution(r.policy, r.V, r.iterations, r.stopped_by == TIME_LIMIT)
+
+
+def _learn(
+    mdp: TabularMDP,
+    spec: Any,
+    start: int,
+    seed: int,
+    progress: Callable[[int], None] | None,
+    time_limit_s: float | None,
+) -> Solution:
     alg = spec.algorithm
-    if alg == "value_iteration":
-        r = value_iteration(mdp, epsilon=spec.epsilon, max_iter=spec.max_iter, V0=V0)
-        return Solution(r.policy, r.V, r.iterations)
-    if alg == "gauss_seidel":  # symmetric sweeps, rising from a lower bound of V*
-        r = value_iteration(
-            mdp,
-            epsilon=spec.epsilon,
-            max_iter=spec.max_iter,
-            variant="symmetric-gauss-seidel",
-            V0=GS_START,
-        )
-        return Solution(r.policy, r.V, r.iterations)
-    if alg == "policy_iteration":
-        r = policy_iteration(mdp, max_iter=spec.max_iter)
-        return Solution(r.policy, r.V, r.iterations)
-    if alg == "prioritized_sweeping":
-        r = prioritized_sweeping(mdp, epsilon=spec.epsilon, V0=V0)
-        return Solution(r.policy, r.V, r.iterations)
     learn = q_learning if alg == "q_learning" else dyna_q
     kwargs: dict[str, Any] = {"planning_steps": spec.planning_steps} if alg == "dyna_q" else {}
     lr = learn(
@@ -98,9 +116,10 @@ def solve(
         start=start,
         max_episode_steps=spec.max_plan_steps,
         progress=progress,
+        time_limit_s=time_limit_s,
         **kwargs,
     )
-    return Solution(lr.policy, lr.V, lr.steps)
+    return Solution(lr.policy, lr.V, lr.steps, lr.stopped_by == TIME_LIMIT)
 
 
 def warm_up(spec: Any) -> None:
@@ -147,6 +166,8 @@ class MissionAdapter:
     def replan_pipeline(
         self, model: WorldModel, vehicle: VehicleState, phase: int, cause: str, step: int
     ) -> ReplanResult:
+        """A plan from the vehicle's state to the pipeline's end, within the call's time
+        and memory budgets (see the module docstring), or None and why there is none."""
         t0 = time.perf_counter()
         sensor = self.sensor_levels(vehicle)
         if sensor is None or not vehicle.has("thrusters"):
@@ -154,17 +175,41 @@ class MissionAdapter:
             reason = f"no working means to inspect the pipeline (failed: {', '.join(missing)})"
             return self._infeasible(cause, step, t0, 0, reason)
         cache = self._pipeline_cache()
-        pm = cache.mdp(model, sensor, phase, vehicle.cell)
+        region, refusal = self._region(cache, model, sensor, phase, vehicle.cell)
+        if region is None:
+            return self._infeasible(cause, step, t0, 0, refusal)
+        pm = cache.mdp(model, sensor, phase, vehicle.cell, region.boxes)
         s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
         warm = self._warm if self._warm_key == cache.key else None
-        sol = solve(pm.mdp, self.spec, s0, self.seed + self._calls, warm, self._progress())
+        seed = self.seed + self._calls
+        sol = solve(pm.mdp, self.spec, s0, seed, warm, self._progress(), self._time_left(t0))
         self._calls += 1
         self._warm, self._warm_key = sol.V, cache.key
+        return self._pipeline_result(pm, sol, s0, model, vehicle, sensor, region, cause, step, t0)
+
+    def _pipeline_result(
+        self,
+        pm: PipelineMDP,
+        sol: Solution,
+        s0: int,
+        model: WorldModel,
+        vehicle: VehicleState,
+        sensor: SensorLevels,
+        region: Region,
+        cause: str,
+        step: int,
+        t0: float,
+    ) -> ReplanResult:
+        """The plan of the solution's greedy policy, if its rollout reaches the end and the
+        battery allows it."""
         steps = rollout(pm.mdp, sol.policy, s0, self.spec.max_plan_steps)
         n = pm.mdp.n_states
+        note = region.describe()
         if steps is None:
             reason = "no plan reaches the pipeline's end from here with the world model as known"
-            return self._infeasible(cause, step, t0, n, reason, sol.iterations)
+            if sol.out_of_time:
+                reason = self._time_reason("before a plan reached the pipeline's end")
+            return self._infeasible(cause, step, t0, n, reason, sol, note)
         planned = planned_steps(pm, steps, vehicle.cell, vehicle.heading)
         energy = self._plan_energy(model, vehicle, planned)
         budget = vehicle.battery_wh - self.mission.reserve_wh
@@ -173,20 +218,35 @@ class MissionAdapter:
                 f"the plan needs {energy:.1f} Wh with surfacing, more than the "
                 f"{budget:.1f} Wh left above the reserve"
             )
-            return self._infeasible(cause, step, t0, n, reason, sol.iterations)
+            return self._infeasible(cause, step, t0, n, reason, sol, note)
         phases = [p for p, _ in _phases(pm, steps)]
         plan = pipeline_plan(planned, phases, sensor.name)
-        record = ReplanRecord(
-            cause,
-            step,
-            time.perf_counter() - t0,
-            n,
-            self.spec.algorithm,
-            len(plan.primitives),
-            True,
-            sol.iterations,
-        )
+        record = self._record(cause, step, t0, n, len(plan.primitives), True, sol, note)
         return ReplanResult(plan, record, sensor=sensor.name)
+
+    def _region(
+        self,
+        cache: PipelineModelCache,
+        model: WorldModel,
+        sensor: SensorLevels,
+        phase: int,
+        cell: Cell,
+    ) -> tuple[Region | None, str]:
+        """The planning region whose model fits adapter.memory_limit_mb (adapter/budget.py)."""
+        K = 2 if model.has_currents() else 1
+        return planning_region(
+            cache.grid, cache.pipeline, phase, cell, sensor, model.blocked, K, self.spec
+        )
+
+    def _time_left(self, t0: float) -> float:
+        """What is left of adapter.time_budget_s for the call started at t0."""
+        return max(0.0, self.spec.time_budget_s - (time.perf_counter() - t0))
+
+    def _time_reason(self, what: str) -> str:
+        return (
+            f"the time budget of {self.spec.time_budget_s:g} s (adapter.time_budget_s) ran "
+            f"out {what}; raise adapter.time_budget_s or choose a faster adapter.algorithm"
+        )
 
     def _progress(self) -> Callable[[int], None] | None:
         if self.learning_progress is None or self.spec.algorithm not in LEARNERS:
@@ -214,28 +274,55 @@ class MissionAdapter:
         self, model: WorldModel, vehicle: VehicleState, planned: list[PlannedStep]
     ) -> float:
         """Expected energy of the plan's steps (believed currents included) plus surfacing."""
-        grid = self.mission.grid
-        cur_dir, cur_str = model.current_fields()
         cells = [vehicle.cell] + [p.cell for p in planned[:-1]]
         heads = [vehicle.heading] + [p.heading for p in planned[:-1]]
-        idx = grid.cell_index(np.array(cells))
+        cur_dir, cur_str = model.currents_at(np.array(cells))
         actions = np.array([p.action for p in planned])
-        e = self.mission.energy.step_energy(actions, np.array(heads), cur_dir[idx], cur_str[idx])
+        e = self.mission.energy.step_energy(actions, np.array(heads), cur_dir, cur_str)
         end_depth = planned[-1].cell[2] if planned else vehicle.cell[2]
         return float(e.sum()) + self.mission.energy.surface_energy(end_depth)
 
-    def _infeasible(
-        self, cause: str, step: int, t0: float, n: int, reason: str, iterations: int = 0
-    ) -> ReplanResult:
-        record = ReplanRecord(
-            cause, step, time.perf_counter() - t0, n, self.spec.algorithm, 0, False, iterations
+    def _record(
+        self,
+        cause: str,
+        step: int,
+        t0: float,
+        n: int,
+        length: int,
+        feasible: bool,
+        sol: Solution | None = None,
+        region: str = "",
+    ) -> ReplanRecord:
+        """The call's record; `sol` gives the iterations and whether time ran out."""
+        seconds = time.perf_counter() - t0
+        iterations = 0 if sol is None else sol.iterations
+        out_of_time = sol is not None and sol.out_of_time
+        return ReplanRecord(
+            cause, step, seconds, n, self.spec.algorithm, length, feasible, iterations,
+            out_of_time, region,
         )
+
+    def _infeasible(
+        self,
+        cause: str,
+        step: int,
+        t0: float,
+        n: int,
+        reason: str,
+        sol: Solution | None = None,
+        region: str = "",
+    ) -> ReplanResult:
+        record = self._record(cause, step, t0, n, 0, False, sol, region)
         return ReplanResult(None, record, reason)
 
     # ------------------------------------------------------------------ whale
     def whale_policy(
         self, velocity: tuple[float, float, float], cause: str, step: int
     ) -> tuple[WhaleMDP, NDArray[np.intp], ReplanRecord]:
+        """The following policy for the whale's estimated velocity, within
+        adapter.time_budget_s (a budget that runs out leaves the greedy policy of the values
+        reached, still a policy; the record says so). Its model is bounded by the mission's
+        window (at most 25^3 offsets x 4 headings), so it needs no memory check."""
         t0 = time.perf_counter()
         m = self.mission.spec.mission
         assert isinstance(m, WhaleMission)
@@ -246,18 +333,11 @@ class MissionAdapter:
         wm = build_whale_mdp(
             m.window, direction, speed, camera, spec, self.mission.energy, self.spec.gamma
         )
-        sol = solve(wm.mdp, self.spec, 0, self.seed + self._calls)
+        left = self._time_left(t0)
+        sol = solve(wm.mdp, self.spec, 0, self.seed + self._calls, time_limit_s=left)
         self._calls += 1
-        record = ReplanRecord(
-            cause,
-            step,
-            time.perf_counter() - t0,
-            wm.mdp.n_states,
-            self.spec.algorithm,
-            1,
-            True,
-            sol.iterations,
-        )
+        n = wm.mdp.n_states
+        record = self._record(cause, step, t0, n, 1, True, sol)
         return wm, sol.policy, record
 
 

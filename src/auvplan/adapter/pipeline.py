@@ -20,6 +20,17 @@ the grid. Far-away cells cannot be part of a good plan (every step out of the se
 costs), so the boxes shrink the MDP several times over without changing the plans that
 matter. `margin=None` plans on the whole grid.
 
+Approach corridor: when the approach's box (the vehicle and the entrance, far apart in a big
+world) would make the model too large, the approach is split into `pieces` boxes along the
+straight line from the vehicle to the entrance, each around its stretch of the line grown by
+the margin: a corridor. The state of piece i is (piece i, cell, heading); reaching the end
+of its stretch (a waypoint cell on the line, moved to the nearest free cell if the world
+model knows it blocked) moves the vehicle on to piece i + 1 at the same cell, and only the
+last piece ends on the entrance (and earns its reward). The plan then passes through the
+waypoints, which in still water costs at most a turn or two per piece more than the best
+approach. Only the region's cells are ever allocated: the model, the believed currents and
+the known obstacles are all taken box by box.
+
 Rewards (thesis 5.2), for a transition (p, s) -> (p', s') under action a, where
 u(s) is the distance along the leg of the projection of s and du = u(s') - u(s) is the
 progress the step made along the pipeline (-1, 0 or +1 cell):
@@ -43,6 +54,7 @@ The only way to collect reward is to inspect the pipeline, in order, to its end.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,6 +67,7 @@ from auvplan.vehicle import EnergyModel
 from auvplan.world.grid import ACTION_NAMES, N_ACTIONS, N_HEADINGS, Cell, Grid, action_effect
 from auvplan.world.model import WorldModel
 from auvplan.world.objects import Pipeline
+from auvplan.world.occupancy import Occupancy
 
 
 @dataclass(frozen=True)
@@ -83,12 +96,15 @@ class PipelineRewardSpec:
 
 @dataclass(frozen=True)
 class PhaseBox:
-    """The cells of one phase's states: the inclusive box lo..hi, from state `offset` on."""
+    """The cells of one phase's states: the inclusive box lo..hi, from state `offset` on.
+    `goal` is set on an approach piece that is not the last: the waypoint cell that moves
+    the vehicle on to the next piece (None: the phase's own completion)."""
 
     phase: int
     lo: Cell
     hi: Cell
     offset: int
+    goal: Cell | None = None
 
     @property
     def shape(self) -> Cell:
@@ -137,11 +153,14 @@ class PipelineMDP:
         return self.mdp.n_states - 1
 
     def encode(self, phase: int, cell: Cell, heading: int) -> int:
-        box = self.boxes[phase - self.first_phase]
-        local = int(box.local_index(np.asarray(cell)))
-        if local < 0:
-            raise ValueError(f"cell {cell} is outside the planning box of phase {phase}")
-        return box.offset + local * N_HEADINGS + heading
+        """The state of (phase, cell, heading): in the first of the phase's boxes that holds
+        the cell (the approach's pieces overlap; the vehicle starts in the first)."""
+        for box in self.boxes:
+            if box.phase == phase:
+                local = int(box.local_index(np.asarray(cell)))
+                if local >= 0:
+                    return box.offset + local * N_HEADINGS + heading
+        raise ValueError(f"cell {cell} is outside the planning box of phase {phase}")
 
     def decode(self, s: int) -> tuple[int, Cell, int] | None:
         if s == self.done:
@@ -165,28 +184,89 @@ def leg_done(
 
 
 def phase_boxes(
-    grid: Grid, pipeline: Pipeline, first_phase: int, vehicle: Cell, margin: int | None
+    grid: Grid,
+    pipeline: Pipeline,
+    first_phase: int,
+    vehicle: Cell,
+    margin: int | None,
+    pieces: int = 1,
+    blocked: Occupancy | None = None,
 ) -> list[PhaseBox]:
-    """The planning box of every phase from `first_phase` on (see the module docstring)."""
-    boxes, offset = [], 0
+    """The planning box of every phase from `first_phase` on (see the module docstring);
+    with `pieces` > 1 (and a margin) the approach is a corridor of that many boxes."""
+    boxes: list[PhaseBox] = []
     segs = pipeline.segments
     for p in range(first_phase, len(segs) + 1):
+        offset = boxes[-1].offset + boxes[-1].n_states if boxes else 0
+        if p == 0 and margin is not None and pieces > 1:
+            boxes += _corridor(grid, pipeline.entrance, vehicle, margin, pieces, blocked, offset)
+            continue
         if margin is None:
             lo, hi = (0, 0, 0), (grid.nx - 1, grid.ny - 1, grid.nz - 1)
         else:
             pts = [pipeline.entrance] if p == 0 else [segs[p - 1].start, segs[p - 1].end]
-            arr = np.array(pts)
-            lo_a = np.maximum(arr.min(0) - margin, 0)
-            hi_a = np.minimum(arr.max(0) + margin, np.array(grid.shape) - 1)
-            if p == first_phase:  # the vehicle must be inside; grow the box only if it is not
-                lo_a = np.minimum(lo_a, np.asarray(vehicle))
-                hi_a = np.maximum(hi_a, np.asarray(vehicle))
-            lo = (int(lo_a[0]), int(lo_a[1]), int(lo_a[2]))
-            hi = (int(hi_a[0]), int(hi_a[1]), int(hi_a[2]))
-        box = PhaseBox(p, lo, hi, offset)
-        boxes.append(box)
-        offset += box.n_states
+            extra = [vehicle] if p == first_phase else []  # the vehicle must be inside
+            lo, hi = _grown_box(grid, pts, margin, extra)
+        boxes.append(PhaseBox(p, lo, hi, offset))
     return boxes
+
+
+def _grown_box(
+    grid: Grid, pts: Sequence[Cell], margin: int, extra: Sequence[Cell] = ()
+) -> tuple[Cell, Cell]:
+    """The bounding box of `pts` grown by `margin`, clipped to the grid, then grown (only if
+    needed) to hold the `extra` cells."""
+    arr = np.array(pts)
+    lo_a = np.maximum(arr.min(0) - margin, 0)
+    hi_a = np.minimum(arr.max(0) + margin, np.array(grid.shape) - 1)
+    for c in extra:
+        lo_a, hi_a = np.minimum(lo_a, np.asarray(c)), np.maximum(hi_a, np.asarray(c))
+    return _cell(lo_a), _cell(hi_a)
+
+
+def _cell(a: NDArray[np.integer[Any]]) -> Cell:
+    return (int(a[0]), int(a[1]), int(a[2]))
+
+
+def corridor_waypoints(start: Cell, end: Cell, pieces: int) -> list[Cell]:
+    """`pieces` + 1 cells evenly along the straight line from start to end (both ends
+    included), rounded to cells."""
+    s, e = np.asarray(start, dtype=np.float64), np.asarray(end, dtype=np.float64)
+    return [_cell(np.rint(s + (e - s) * k / pieces).astype(np.int64)) for k in range(pieces + 1)]
+
+
+def _corridor(
+    grid: Grid,
+    entrance: Cell,
+    vehicle: Cell,
+    margin: int,
+    pieces: int,
+    blocked: Occupancy | None,
+    offset: int,
+) -> list[PhaseBox]:
+    """The approach as `pieces` boxes along the line vehicle -> entrance (module doc)."""
+    pts = corridor_waypoints(vehicle, entrance, pieces)
+    out = []
+    for k in range(pieces):
+        lo, hi = _grown_box(grid, [pts[k], pts[k + 1]], margin)
+        goal = None if k == pieces - 1 else _free_near(pts[k + 1], margin, blocked)
+        out.append(PhaseBox(0, lo, hi, offset, goal))
+        offset += out[-1].n_states
+    return out
+
+
+def _free_near(cell: Cell, radius: int, blocked: Occupancy | None) -> Cell:
+    """`cell`, or when it is known blocked the nearest free cell (Chebyshev, then the
+    lowest index) within `radius`; the cell itself when none is free."""
+    if blocked is None or cell not in blocked:
+        return cell
+    lo = (max(cell[0] - radius, 0), max(cell[1] - radius, 0), max(cell[2] - radius, 0))
+    hi = (cell[0] + radius, cell[1] + radius, cell[2] + radius)
+    free = np.argwhere(~blocked.box(lo, hi)) + np.asarray(lo)
+    if free.size == 0:
+        return cell
+    dist = np.abs(free - np.asarray(cell)).max(axis=1)
+    return _cell(free[int(np.argmin(dist))])
 
 
 def build_pipeline_mdp(
@@ -240,7 +320,6 @@ class _BoxTables:
 
     box: PhaseBox
     cells: NDArray[np.int64]
-    gidx: NDArray[np.int64]
     nbr: NDArray[np.int64]
     along: NDArray[np.float64] | None
     level: NDArray[np.float64] | None
@@ -250,10 +329,11 @@ class _BoxTables:
 
 
 def _neighbours(
-    box: PhaseBox, grid: Grid, blocked: NDArray[np.bool_], cells: NDArray[np.int64]
+    box: PhaseBox, blocked: NDArray[np.bool_], cells: NDArray[np.int64]
 ) -> NDArray[np.int64]:
-    """(m, 7) local index reached from each cell by each unit move; a move out of the
-    grid or the box or into a blocked cell leaves the vehicle where it is."""
+    """(m, 7) local index reached from each cell by each unit move; a move out of the box
+    (which lies inside the grid) or into a blocked cell (`blocked`: the box's own
+    occupancy) leaves the vehicle where it is."""
     return box_neighbours(
         np.ascontiguousarray(cells, dtype=np.int64),
         box.local_index(cells).astype(np.int64),
@@ -265,21 +345,26 @@ def _neighbours(
 
 
 def _box_tables(
-    box: PhaseBox,
+    i: int,
     boxes: list[PhaseBox],
-    grid: Grid,
     pipeline: Pipeline,
     blocked: NDArray[np.bool_],
     sensor: SensorLevels,
 ) -> _BoxTables:
+    """The tables of box i; a step that completes the box moves on to box i + 1 (the last
+    box: to `done`)."""
+    box = boxes[i]
     cells = box.cells()
     p = box.phase
-    last = p == len(pipeline.segments)
-    done = leg_done(pipeline, sensor.view, p, cells)
-    if last:
-        advance_base = np.full(len(cells), boxes[-1].offset + boxes[-1].n_states)
+    last = i == len(boxes) - 1
+    if box.goal is not None:
+        done = np.all(cells == np.asarray(box.goal), axis=-1)
     else:
-        nxt = boxes[p + 1 - boxes[0].phase]
+        done = leg_done(pipeline, sensor.view, p, cells)
+    if last:
+        advance_base = np.full(len(cells), box.offset + box.n_states)
+    else:
+        nxt = boxes[i + 1]
         local = nxt.local_index(cells)
         done &= local >= 0
         advance_base = nxt.offset + np.maximum(local, 0) * N_HEADINGS
@@ -289,10 +374,8 @@ def _box_tables(
         along = seg.along(cells)
         offset = seg.offset(cells)
         level = np.where(offset <= sensor.view, sensor.level(offset), np.nan)
-    nbr = _neighbours(box, grid, blocked, cells)
-    return _BoxTables(
-        box, cells, grid.cell_index(cells), nbr, along, level, done, advance_base, last
-    )
+    nbr = _neighbours(box, blocked, cells)
+    return _BoxTables(box, cells, nbr, along, level, done, advance_base, last)
 
 
 def _write_rows(
@@ -306,7 +389,9 @@ def _write_rows(
     mdp_arrays: tuple[NDArray[np.integer[Any]], NDArray[np.float64], NDArray[np.float64]],
 ) -> None:
     """Write the rows of the box cells `rows` (all headings and actions) into the MDP's
-    arrays, given every box cell's believed current (push: UNIT_MOVES index, strength)."""
+    arrays, given every box cell's believed current (push: UNIT_MOVES index, strength).
+    Only the box that ends on the entrance earns the entrance reward (not an approach
+    piece that ends on a waypoint)."""
     next_state, prob, reward = mdp_arrays
     # E(a, h, current) = e0[h, a] + strength * ek[push, h, a], from the energy model itself
     e0 = np.ascontiguousarray(np.broadcast_to(energy.step_energy(_A, _H), _MOVE_ID.shape))
@@ -314,6 +399,7 @@ def _write_rows(
         [energy.step_energy(_A, _H, UNIT_MOVES[d], 1.0) - e0 for d in range(len(UNIT_MOVES))]
     )
     tracking = t.along is not None and t.level is not None
+    entrance = rewards.entrance if t.box.goal is None else 0.0
     empty = np.zeros(1)
     write_rows(
         rows.astype(np.int64),
@@ -331,7 +417,7 @@ def _write_rows(
         tracking,
         sensor.levels[0],
         sensor.lost,
-        rewards.entrance,
+        entrance,
         rewards.completion,
         e0,
         ek,
@@ -343,21 +429,40 @@ def _write_rows(
 
 
 @dataclass
+class _BoxFacts:
+    """The world-model facts one box's rows encode: its occupancy and believed currents."""
+
+    blocked: NDArray[np.bool_]
+    push: NDArray[np.int64]
+    strength: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, model: WorldModel, box: PhaseBox) -> _BoxFacts:
+        direction, strength = model.current_fields(box.lo, box.hi)
+        return cls(model.blocked.box(box.lo, box.hi).copy(), _move_id(direction), strength)
+
+
+@dataclass
 class _Entry:
     """A built MDP, the tables it came from, and the world-model facts it encodes."""
 
     pmdp: PipelineMDP
     tables: list[_BoxTables]
-    blocked: frozenset[Cell]
-    push: NDArray[np.int64]
-    strength: NDArray[np.float64]
+    facts: list[_BoxFacts]
+
+
+def effective_margin(margin: int | None, sensor: SensorLevels) -> int | None:
+    """The planning margin used: at least the sensor's view + 1, so that every cell from
+    which the sensor sees the pipeline is in the box; None stays None (the whole grid)."""
+    return None if margin is None else max(margin, sensor.view + 1)
 
 
 class PipelineModelCache:
     """Builds the pipeline MDP and keeps it between replans: when only the believed currents
     or the known obstacles changed, it rewrites the rows of the cells concerned in place
     instead of rebuilding every state's successors (a replan's model update then costs the
-    size of the change, not of the MDP)."""
+    size of the change, not of the MDP). Everything it reads of the world model is read box
+    by box: nothing the size of the whole grid is allocated."""
 
     def __init__(
         self,
@@ -374,102 +479,94 @@ class PipelineModelCache:
         self.key: tuple[object, ...] | None = None
         self.rows_rebuilt = 0
 
-    def mdp(
-        self, model: WorldModel, sensor: SensorLevels, first_phase: int, vehicle: Cell | None
-    ) -> PipelineMDP:
-        margin = None if self.margin is None else max(self.margin, sensor.view + 1)
+    def boxes(
+        self, sensor: SensorLevels, first_phase: int, vehicle: Cell | None
+    ) -> list[PhaseBox]:
+        """The planning boxes with the cache's own margin and a one-box approach."""
         start = vehicle if vehicle is not None else self.pipeline.entrance
-        boxes = phase_boxes(self.grid, self.pipeline, first_phase, start, margin)
-        cur_dir, cur_str = model.current_fields()
-        push, strength = _move_id(cur_dir), cur_str
-        K = 2 if bool(np.any(strength > 0)) else 1
-        key = (sensor, first_phase, tuple((b.lo, b.hi) for b in boxes), K)
-        blocked = frozenset(model.blocked)
+        margin = effective_margin(self.margin, sensor)
+        return phase_boxes(self.grid, self.pipeline, first_phase, start, margin)
+
+    def mdp(
+        self,
+        model: WorldModel,
+        sensor: SensorLevels,
+        first_phase: int,
+        vehicle: Cell | None,
+        boxes: list[PhaseBox] | None = None,
+    ) -> PipelineMDP:
+        """The MDP on `boxes` (default: :meth:`boxes`), patched or built."""
+        if boxes is None:
+            boxes = self.boxes(sensor, first_phase, vehicle)
+        K = 2 if model.has_currents() else 1
+        key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal) for b in boxes), K)
+        facts = [_BoxFacts.of(model, b) for b in boxes]
         entry = self._entry
-        if entry is None or key != self.key or not entry.blocked <= blocked:
-            self._entry = self._build(boxes, blocked, push, strength, K, sensor)
+        if entry is None or key != self.key or _unblocked(entry.facts, facts):
+            self._entry = self._build(boxes, facts, K, sensor)
             self.key = key
         else:
-            self._patch(entry, blocked, push, strength, K, sensor)
+            self._patch(entry, facts, sensor)
         assert self._entry is not None
         return self._entry.pmdp
 
     def _build(
-        self,
-        boxes: list[PhaseBox],
-        blocked: frozenset[Cell],
-        push: NDArray[np.int64],
-        strength: NDArray[np.float64],
-        K: int,
-        sensor: SensorLevels,
+        self, boxes: list[PhaseBox], facts: list[_BoxFacts], K: int, sensor: SensorLevels
     ) -> _Entry:
-        occ = self.grid.occupancy(blocked)
-        tables = [_box_tables(b, boxes, self.grid, self.pipeline, occ, sensor) for b in boxes]
+        tables = [
+            _box_tables(i, boxes, self.pipeline, f.blocked, sensor) for i, f in enumerate(facts)
+        ]
         S = boxes[-1].offset + boxes[-1].n_states + 1
         next_state = np.empty((S, N_ACTIONS, K), dtype=np.int32)
         prob = np.empty((S, N_ACTIONS, K))
         reward = np.empty((S, N_ACTIONS))
-        for t in tables:
+        arrays = (next_state, prob, reward)
+        for t, f in zip(tables, facts, strict=True):
             rows = np.arange(len(t.cells))
-            _write_rows(
-                t,
-                rows,
-                push[t.gidx],
-                strength[t.gidx],
-                sensor,
-                self.rewards,
-                self.energy,
-                (next_state, prob, reward),
-            )
+            _write_rows(t, rows, f.push, f.strength, sensor, self.rewards, self.energy, arrays)
         next_state[-1], prob[-1], reward[-1] = S - 1, 0.0, 0.0
         prob[-1, :, 0] = 1.0
         terminal = np.zeros(S, dtype=bool)
         terminal[-1] = True
         mdp = TabularMDP(next_state, prob, reward, self.gamma, terminal, ACTION_NAMES)
         self.rows_rebuilt = S - 1
-        return _Entry(
-            PipelineMDP(mdp, boxes, self.pipeline, sensor), tables, blocked, push, strength
-        )
+        return _Entry(PipelineMDP(mdp, boxes, self.pipeline, sensor), tables, facts)
 
-    def _patch(
-        self,
-        entry: _Entry,
-        blocked: frozenset[Cell],
-        push: NDArray[np.int64],
-        strength: NDArray[np.float64],
-        K: int,
-        sensor: SensorLevels,
-    ) -> None:
-        changed_cells = (push != entry.push) | (strength != entry.strength)
-        new_blocked = blocked - entry.blocked
-        near = _near(self.grid, new_blocked, 2)
-        touch = _near(self.grid, new_blocked, 1)
-        occ = self.grid.occupancy(blocked) if new_blocked else None
+    def _patch(self, entry: _Entry, facts: list[_BoxFacts], sensor: SensorLevels) -> None:
+        """Rewrite the rows of the cells whose believed current changed or that lie within
+        two cells of a newly blocked one (a row reads its cell's neighbours and their
+        neighbours), box by box."""
         mdp = entry.pmdp.mdp
+        arrays = (mdp.next_state, mdp.prob, mdp.reward)
         self.rows_rebuilt = 0
-        for t in entry.tables:
-            if occ is not None:
-                rows_nbr = np.flatnonzero(touch[t.gidx])
-                t.nbr[rows_nbr] = _neighbours(t.box, self.grid, occ, t.cells[rows_nbr])
-            rows = np.flatnonzero(changed_cells[t.gidx] | near[t.gidx])
+        for t, old, new in zip(entry.tables, entry.facts, facts, strict=True):
+            changed = ((new.push != old.push) | (new.strength != old.strength)).ravel()
+            fresh = new.blocked & ~old.blocked
+            if fresh.any():
+                rows_nbr = np.flatnonzero(_near(fresh, 1))
+                t.nbr[rows_nbr] = _neighbours(t.box, new.blocked, t.cells[rows_nbr])
+                changed |= _near(fresh, 2)
+            rows = np.flatnonzero(changed)
             if len(rows) == 0:
                 continue
-            arrays = (mdp.next_state, mdp.prob, mdp.reward)
-            _write_rows(
-                t, rows, push[t.gidx], strength[t.gidx], sensor, self.rewards, self.energy, arrays
-            )
+            _write_rows(t, rows, new.push, new.strength, sensor, self.rewards, self.energy, arrays)
             self.rows_rebuilt += len(rows) * N_HEADINGS
-        entry.blocked, entry.push, entry.strength = blocked, push, strength
+        entry.facts = facts
 
 
-def _near(grid: Grid, cells: frozenset[Cell] | set[Cell], radius: int) -> NDArray[np.bool_]:
-    """Flat mask of the cells within Chebyshev `radius` of any of `cells`."""
-    occ = grid.occupancy(cells)
-    if radius > 0 and occ.any():
+def _unblocked(old: list[_BoxFacts], new: list[_BoxFacts]) -> bool:
+    """Is a cell the cached model holds blocked no longer blocked? (then it is rebuilt)"""
+    return any(bool((o.blocked & ~n.blocked).any()) for o, n in zip(old, new, strict=True))
+
+
+def _near(mask: NDArray[np.bool_], radius: int) -> NDArray[np.bool_]:
+    """Flat mask of the cells of a box within Chebyshev `radius` of a True cell of `mask`
+    (the box's own (nx, ny, nz) mask)."""
+    if radius > 0 and mask.any():
         from scipy.ndimage import maximum_filter
 
-        occ = maximum_filter(occ, size=2 * radius + 1, mode="constant", cval=False)
-    return occ.ravel()
+        mask = maximum_filter(mask, size=2 * radius + 1, mode="constant", cval=False)
+    return mask.ravel()
 
 
 def transition_reward(

@@ -17,3 +17,7 @@ class ReplanRecord:
     plan_length: int
     feasible: bool
     iterations: int = 0
+    budget_ran_out: bool = False
+    """The adapter.time_budget_s ran out: the plan (if any) is the best found by then."""
+    region: str = ""
+    """How the planning region was made smaller to fit adapter.memory_limit_mb ("": not)."""
