@@ -207,6 +207,7 @@ class Simulation:
                 "inspected_fraction": round(len(self.inspected) / n, 4),
                 "inspected_with": sorted(set(self.inspected.values())),
                 "reached_end": ex.pipeline_done,
+                "legs": len(self.mission.pipeline.segments),
             }
         if self.mission.kind == "whale_tracking":
             log.whale = self._whale_summary()
