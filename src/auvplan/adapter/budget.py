@@ -9,8 +9,10 @@ Before a model is built its memory is estimated from its size alone (no allocati
           + learner buffers               Dyna-Q's model of real steps
 
 with S states, A = 7 actions and K successors (1 in still water, 2 with a believed
-current). The per-state figures of the solvers are upper bounds measured with
-``resource.getrusage`` on the pipeline MDP (see docs/performance.md).
+current). The figures are upper bounds of the peak resident memory the build and solve
+add, measured with ``resource.getrusage`` on the pipeline MDP (1.7 M states; policy
+iteration at 125 k - 343 k states): the estimate is 1.3 - 2 times the measured growth
+(see docs/performance.md).
 
 If the estimate exceeds ``adapter.memory_limit_mb``, :func:`planning_region` tries smaller
 regions, in this order, and takes the first that fits:
@@ -40,17 +42,17 @@ MB = 1 << 20
 
 #: Box tables (cells, neighbours, leg geometry, completion, successor bases) and the box's
 #: facts (occupancy, believed current), with the transient arrays of their construction.
-BYTES_PER_CELL = 320
+BYTES_PER_CELL = 200
 
 #: What each solver allocates per state and per (action x successor) pair on top of the
 #: MDP (values, Q, policy; a policy's sparse matrix and its LU factors; predecessor lists).
 SOLVER_BYTES: dict[str, tuple[int, int]] = {
-    "value_iteration": (96, 16),
-    "gauss_seidel": (96, 16),
-    "prioritized_sweeping": (112, 48),
-    "policy_iteration": (2400, 64),
-    "q_learning": (64, 16),
-    "dyna_q": (64, 16),
+    "value_iteration": (64, 8),
+    "gauss_seidel": (64, 8),
+    "prioritized_sweeping": (96, 24),
+    "policy_iteration": (1400, 32),
+    "q_learning": (48, 8),
+    "dyna_q": (48, 8),
 }
 
 #: Dyna-Q's real steps per second, at most (to bound its model buffer within the time
@@ -62,7 +64,7 @@ DYNA_BYTES_PER_STEP = 12
 def model_bytes(n_states: int, n_cells: int, K: int, spec: Any) -> int:
     """The estimated peak memory of building and solving a model of `n_states` states over
     `n_cells` box cells with K successors, with the adapter settings `spec`."""
-    per_state, per_pair = SOLVER_BYTES.get(spec.algorithm, (2400, 64))
+    per_state, per_pair = SOLVER_BYTES.get(spec.algorithm, SOLVER_BYTES["policy_iteration"])
     pairs = N_ACTIONS * K
     est = n_states * (N_ACTIONS * (K * 12 + 8) + per_state + pairs * per_pair)
     est += n_cells * BYTES_PER_CELL
