@@ -105,20 +105,18 @@ def hostile_value(rng: random.Random) -> Any:
 Path_ = tuple[Any, ...]
 
 
-def node_paths(tree: Any, prefix: Path_ = ()) -> list[Path_]:
-    """The path (keys and indices) of every node below the root."""
+def node_paths(tree: Any, limit: int = 50_000) -> list[Path_]:
+    """The paths (keys and indices) of the nodes below the root, at most `limit` of them
+    (a repeated list can make a tree of millions of nodes out of a few shared ones)."""
     out: list[Path_] = []
-    items = (
-        tree.items()
-        if isinstance(tree, dict)
-        else enumerate(tree)
-        if isinstance(tree, list)
-        else ()
-    )
-    for key, value in items:
-        out.append((*prefix, key))
-        out.extend(node_paths(value, (*prefix, key)))
-    return out
+    stack: list[tuple[Path_, Any]] = [((), tree)]
+    while stack and len(out) < limit:
+        prefix, node = stack.pop()
+        if isinstance(node, dict | list):
+            for key, value in node.items() if isinstance(node, dict) else enumerate(node):
+                out.append((*prefix, key))
+                stack.append(((*prefix, key), value))
+    return out[:limit]
 
 
 def _holder(tree: Any, path: Path_) -> tuple[Any, Any]:
@@ -526,6 +524,8 @@ def main(argv: list[str] | None = None) -> int:
                 rejected.append(path.with_name(f"cli-{path.name}"))
                 rejected[-1].write_bytes(data)
             path.unlink()
+            if (i - first + 1) % 1000 == 0:
+                print(f"{i - first + 1} files, {counts['other']} other", file=sys.stderr)
         cli_failures = [(p.name, cli_problem(cli_run(p))) for p in rejected]
     cli_failures = [(name, why) for name, why in cli_failures if why]
     _report(args, n, counts, by_kind, slowest, largest, others, rejected, cli_failures, started)
