@@ -209,6 +209,11 @@ class MissionAdapter:
             reason = "no plan reaches the pipeline's end from here with the world model as known"
             if sol.out_of_time:
                 reason = self._time_reason("before a plan reached the pipeline's end")
+            if (need := _steps_needed(pm, vehicle.cell)) > self.spec.max_plan_steps:
+                reason += (
+                    f" (the end is at least {need} steps away, more than "
+                    f"adapter.max_plan_steps = {self.spec.max_plan_steps})"
+                )
             return self._infeasible(cause, step, t0, n, reason, sol, note)
         planned = planned_steps(pm, steps, vehicle.cell, vehicle.heading)
         energy = self._plan_energy(model, vehicle, planned)
@@ -369,6 +374,15 @@ def rollout(
             return None
         seen.add(s)
     return out if term[s] else None
+
+
+def _steps_needed(pm: PipelineMDP, cell: Cell) -> int:
+    """A lower bound of the steps from `cell` to the pipeline's end on the approach (the
+    moves to the entrance and along every leg); 0 once the tracking has begun."""
+    if pm.first_phase > 0:
+        return 0
+    entrance = pm.pipeline.entrance
+    return sum(abs(cell[i] - entrance[i]) for i in range(3)) + pm.pipeline.length
 
 
 def _phases(pm: PipelineMDP, steps: list[tuple[int, int]]) -> list[tuple[int, int]]:
