@@ -418,12 +418,7 @@ class Executive:
     ) -> bool:
         if decision.action is None:
             return False
-        delta, _ = action_effect(decision.action, vehicle.heading)
-        nxt = (
-            vehicle.cell[0] + int(delta[0]),
-            vehicle.cell[1] + int(delta[1]),
-            vehicle.cell[2] + int(delta[2]),
-        )
+        nxt = _nominal(vehicle.cell, vehicle.heading, decision.action)
         return nxt != vehicle.cell and nxt in model.blocked
 
     def plan_blocked(self, model: WorldModel) -> bool:
@@ -557,8 +552,8 @@ class Executive:
 
 
 def _nominal(cell: Cell, heading: int, action: int) -> Cell:
-    """The cell `action` moves to from `cell` in still water (a move that keeps its heading:
-    forward, backward, up, down)."""
+    """The cell `action` moves to from `cell` facing `heading`, in still water (a turn or
+    hover: `cell` itself)."""
     delta, _ = action_effect(action, heading)
     return (cell[0] + int(delta[0]), cell[1] + int(delta[1]), cell[2] + int(delta[2]))
 
@@ -568,10 +563,8 @@ def evade(vehicle: VehicleState, whale: Cell, preferred: int, inside: object) ->
     gets farthest from it (the preferred one first among equals)."""
 
     def after(a: int) -> Cell:
-        delta, _ = action_effect(a, vehicle.heading)
-        c = vehicle.cell
-        nxt = (c[0] + int(delta[0]), c[1] + int(delta[1]), c[2] + int(delta[2]))
-        return nxt if inside(nxt) else c  # type: ignore[operator]
+        nxt = _nominal(vehicle.cell, vehicle.heading, a)
+        return nxt if inside(nxt) else vehicle.cell  # type: ignore[operator]
 
     if chebyshev(after(preferred), whale) > SAFETY_RADIUS + 1:
         return preferred
@@ -640,9 +633,7 @@ class WhaleFollower:
         assert self.policy is not None
         rel = tuple(vehicle.cell[i] - whale[i] for i in range(3))
         a = int(self.policy[self.wmdp.encode(rel, vehicle.heading)])  # type: ignore[attr-defined]
-        delta, _ = action_effect(a, vehicle.heading)
-        c = vehicle.cell
-        nxt = (c[0] + int(delta[0]), c[1] + int(delta[1]), c[2] + int(delta[2]))
+        nxt = _nominal(vehicle.cell, vehicle.heading, a)
         area = self.mission.spec.mission.area  # type: ignore[union-attr]
         inside = all(area.lo[i] <= nxt[i] <= area.hi[i] for i in range(3))
         self.tracking_steps += 1
