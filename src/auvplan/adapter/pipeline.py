@@ -437,9 +437,12 @@ class _BoxFacts:
     strength: NDArray[np.float64]
 
     @classmethod
-    def of(cls, model: WorldModel, box: PhaseBox) -> _BoxFacts:
-        direction, strength = model.current_fields(box.lo, box.hi)
-        return cls(model.blocked.box(box.lo, box.hi).copy(), _move_id(direction), strength)
+    def of(cls, model: WorldModel, boxes: list[PhaseBox]) -> list[_BoxFacts]:
+        fields = model.box_current_fields([(b.lo, b.hi) for b in boxes])
+        return [
+            cls(model.blocked.box(b.lo, b.hi).copy(), _move_id(direction), strength)
+            for b, (direction, strength) in zip(boxes, fields, strict=True)
+        ]
 
 
 @dataclass
@@ -500,7 +503,7 @@ class PipelineModelCache:
             boxes = self.boxes(sensor, first_phase, vehicle)
         K = 2 if model.has_currents() else 1
         key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal) for b in boxes), K)
-        facts = [_BoxFacts.of(model, b) for b in boxes]
+        facts = _BoxFacts.of(model, boxes)
         entry = self._entry
         if entry is None or key != self.key or _unblocked(entry.facts, facts):
             self._entry = self._build(boxes, facts, K, sensor)

@@ -7,7 +7,8 @@ or the next chunk (even of one unit) would end after it. The kernels carry their
 state between calls, so a chunked run that is not stopped computes exactly what one
 uninterrupted call computes, bit for bit.
 
-Chunk sizes adapt to the measured cost of a unit: the first chunk is small, and each later
+Chunk sizes adapt to the measured cost of a unit: the first chunk is sized at a pessimistic
+guess of that cost (``GUESS_S_PER_TERM`` per successor term of a sweep), and each later
 one is sized to take at most ``CHUNK_FRACTION`` of the limit and to end before it, keeping
 back the time of the work that follows the loop (``tail``: e.g. value iteration's final
 Q / policy pass, about two sweeps). So a run overshoots its limit only by the error of that
@@ -29,6 +30,10 @@ from auvplan.mdp.model import MDPError
 
 #: Each chunk after the first is sized to take at most this share of the time limit.
 CHUNK_FRACTION = 0.02
+
+#: A deliberately pessimistic guess of the cost of one successor term of a sweep (one
+#: (s, a, k) of R + gamma p V[s']), to size a first chunk before anything is measured.
+GUESS_S_PER_TERM = 10e-9
 
 #: Why an iterative algorithm stopped.
 CONVERGED, MAX_ITER, TIME_LIMIT, N_STEPS = "converged", "max_iter", "time_limit", "n_steps"
@@ -63,6 +68,13 @@ class Budget:
 
     def expired(self) -> bool:
         return time.perf_counter() >= self.deadline
+
+    def first_chunk(self, guess_s_per_unit: float) -> int:
+        """Units for a first chunk: CHUNK_FRACTION of the limit at a guessed cost per unit
+        (at least 1), so a short run within a generous limit needs one call only."""
+        if self.limit is None or guess_s_per_unit <= 0.0:
+            return 1
+        return max(1, int(CHUNK_FRACTION * self.limit / guess_s_per_unit))
 
     def room_for(self, seconds: float) -> bool:
         """Does work of `seconds` still end before the deadline?"""

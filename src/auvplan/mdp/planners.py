@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from auvplan.mdp import _kernels
 from auvplan.mdp._budget import (
     CONVERGED,
+    GUESS_S_PER_TERM,
     MAX_ITER,
     TIME_LIMIT,
     Budget,
@@ -237,8 +238,18 @@ def _vi_kernel(mdp: TabularMDP, variant: str, parallel: bool) -> VIKernel:
     return lambda V, th, n, first: k.vi_gauss_seidel_fast(ns, pr, rw, gamma, V, th, n, sym, first)
 
 
+def _sweep_guess(mdp: TabularMDP) -> float:
+    """A pessimistic guess of the seconds one sweep takes (see auvplan.mdp._budget)."""
+    return mdp.n_states * mdp.n_actions * mdp.n_successors * GUESS_S_PER_TERM
+
+
 def _iterate_values(
-    run: VIKernel, v0: NDArray[np.float64], threshold: float, n_max: int, budget: Budget
+    run: VIKernel,
+    v0: NDArray[np.float64],
+    threshold: float,
+    n_max: int,
+    budget: Budget,
+    first: int = 1,
 ) -> tuple[NDArray[np.float64], int, float, str]:
     """Sweep until the change is below ``threshold``, ``n_max`` sweeps, or the budget ran
     out at a chunk boundary (each chunk starts from the last one's V: the same iterates as
@@ -251,7 +262,7 @@ def _iterate_values(
         it += int(done)
         return int(done), bool(delta < threshold)
 
-    _, finished, timed = run_chunked(work, n_max, budget, tail=FINAL_PASS_SWEEPS)
+    _, finished, timed = run_chunked(work, n_max, budget, first, tail=FINAL_PASS_SWEEPS)
     return V, it, float(delta), _why(finished, timed)
 
 
@@ -338,7 +349,8 @@ def value_iteration(
         v0 = _check_values(mdp, V0)
     threshold = eps * (1.0 - gamma) / gamma
     run = _vi_kernel(mdp, variant, bool(parallel))
-    V, it, delta, why = _iterate_values(run, v0, threshold, n_max, budget)
+    first = budget.first_chunk(_sweep_guess(mdp))
+    V, it, delta, why = _iterate_values(run, v0, threshold, n_max, budget, first)
     Q, policy, residual = _greedy_q(mdp, V)
     name = variant + (", parallel" if parallel else "")
     return PlanningResult(
@@ -711,7 +723,8 @@ def _relative_sweeps(
         it += int(done)
         return int(done), bool(dmax - dmin < eps)
 
-    _, finished, timed = run_chunked(work, n_max, budget, tail=FINAL_PASS_SWEEPS)
+    first = budget.first_chunk(_sweep_guess(mdp))
+    _, finished, timed = run_chunked(work, n_max, budget, first, tail=FINAL_PASS_SWEEPS)
     return h, it, float(dmin), float(dmax), _why(finished, timed)
 
 

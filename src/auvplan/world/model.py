@@ -12,7 +12,7 @@ its belief in bounded memory; assigning any iterable of cells to ``blocked`` con
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -185,21 +185,14 @@ class WorldModel:
         none is believed. Only the box is allocated (a planning box, not the whole grid)."""
         lo = (0, 0, 0) if lo is None else lo
         hi = (self.grid.nx - 1, self.grid.ny - 1, self.grid.nz - 1) if hi is None else hi
-        shape = np.array([hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1])
-        n = int(shape.prod())
-        direction = np.zeros((n, 3), dtype=np.int64)
-        strength = np.zeros(n, dtype=np.float64)
-        for cur in self.currents:
-            if not cur.cells:
-                continue
-            cells, values = cur.field()
-            rel = cells - np.asarray(lo, dtype=np.int64)
-            inside = np.all((rel >= 0) & (rel < shape), axis=1)
-            r = rel[inside]
-            idx = (r[:, 0] * shape[1] + r[:, 1]) * shape[2] + r[:, 2]
-            direction[idx] = cur.direction
-            strength[idx] = values[inside]
-        return direction, strength
+        return self.box_current_fields([(lo, hi)])[0]
+
+    def box_current_fields(
+        self, boxes: Sequence[tuple[Cell, Cell]]
+    ) -> list[tuple[NDArray[np.int64], NDArray[np.float64]]]:
+        """:meth:`current_fields` of each box (lo, hi), the believed cells read once."""
+        believed = [(cur.direction, *cur.field()) for cur in self.currents if cur.cells]
+        return [_fill_box(believed, lo, hi) for lo, hi in boxes]
 
     def currents_at(
         self, cells: NDArray[np.integer]
@@ -222,3 +215,25 @@ class WorldModel:
     def near_blocked(self, cell: Cell, radius: int) -> bool:
         """Is a known obstacle within Chebyshev ``radius`` of the cell? (a local look)"""
         return self.blocked.any_within(cell, radius)
+
+
+Believed = tuple[Cell, NDArray[np.int64], NDArray[np.float64]]
+
+
+def _fill_box(
+    believed: list[Believed], lo: Cell, hi: Cell
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Direction (m, 3) and strength (m,) of the box lo..hi from the believed currents
+    (direction, sorted cells, strengths), later currents over earlier ones."""
+    shape = np.array([hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1])
+    n = int(shape.prod())
+    direction = np.zeros((n, 3), dtype=np.int64)
+    strength = np.zeros(n, dtype=np.float64)
+    for d, cells, values in believed:
+        rel = cells - np.asarray(lo, dtype=np.int64)
+        inside = np.all((rel >= 0) & (rel < shape), axis=1)
+        r = rel[inside]
+        idx = (r[:, 0] * shape[1] + r[:, 1]) * shape[2] + r[:, 2]
+        direction[idx] = d
+        strength[idx] = values[inside]
+    return direction, strength
