@@ -45,7 +45,7 @@ from mission_fuzz import (
 
 runner = CliRunner()
 FUZZ = settings(
-    max_examples=60,
+    max_examples=200,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
     database=None,
