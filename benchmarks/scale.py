@@ -1,6 +1,9 @@
 """Scale: the pipeline MDP with headings on N^3 worlds, N = 20 .. 100 (4 million states).
 
-Each size runs in a fresh subprocess so its peak resident memory is its own. The model is a
+Each size runs in a fresh subprocess so its peak resident memory is its own: the child reads
+its own address space's high-water mark (VmHWM in /proc/self/status); getrusage's ru_maxrss
+would not do, since Linux hands a child spawned by vfork (as subprocess does) the parent's
+peak at exec, which made every row of a full run show the harness's own ~0.4 GB. The model is a
 straight pipeline leg near the seabed on the whole grid (no planning box), the vehicle's
 state (cell, heading); the solve is value iteration to epsilon = 1e-3 (its stopping rule
 bounds the returned V within 1e-3 of V*).
@@ -17,6 +20,16 @@ from benchmarks.common import Config, Row, register_suite
 
 CHILD = r"""
 import json, resource, sys, time
+
+
+def peak_rss_gb():
+    try:
+        with open("/proc/self/status") as f:
+            kb = next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
+        return kb * 1024 / 1e9
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
+
 from auvplan.adapter.pipeline import PipelineModelCache, PipelineRewardSpec, SensorLevels
 from auvplan.mdp import value_iteration
 from auvplan.vehicle import EnergyModel
@@ -39,7 +52,7 @@ t2 = time.perf_counter()
 print(json.dumps({
     "states": pm.mdp.n_states, "build s": t1 - t0, "solve s": t2 - t1,
     "sweeps": r.iterations, "converged": r.converged,
-    "peak RSS GB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
+    "peak RSS GB": peak_rss_gb(),
     "MDP GB": pm.mdp.nbytes / 1e9,
 }))
 """

@@ -455,11 +455,17 @@ def test_a_patched_corridor_model_equals_a_fresh_build() -> None:
 # =========================================================================== 500^3, bounded memory
 def _child(code: str, *args: str) -> dict[str, Any]:
     """Run `code` in a fresh interpreter; its last line of output is a JSON object, to which
-    the child's peak resident memory is added."""
+    the child's peak resident memory is added: its own address space's high-water mark
+    (VmHWM; a vfork-spawned child's ru_maxrss would start from this test process's peak)."""
     wrapped = code + textwrap.dedent(
         """
         import resource as _r
-        out["peak_rss"] = _r.getrusage(_r.RUSAGE_SELF).ru_maxrss * 1024
+        try:
+            with open("/proc/self/status") as _f:
+                _kb = next(int(x.split()[1]) for x in _f if x.startswith("VmHWM:"))
+        except (OSError, StopIteration):
+            _kb = _r.getrusage(_r.RUSAGE_SELF).ru_maxrss
+        out["peak_rss"] = _kb * 1024
         print(json.dumps(out))
         """
     )
