@@ -6,18 +6,31 @@ plan extraction: ReplanRecord.seconds), median and p95.
 
 `algorithms`: the same mission with each algorithm of the adapter: does its plan complete
 the mission, the time to the first plan and per replan, and the energy the mission used.
+
+`time_limits`: how closely each planner and learner keeps a ``time_limit_s`` on a problem
+that would need minutes (not run by default: ``--only budgets``).
 """
 
 from __future__ import annotations
 
 import statistics
+import time
 from typing import Any
 
 import numpy as np
 
+from auvplan.mdp import (
+    dyna_q,
+    policy_iteration,
+    prioritized_sweeping,
+    q_learning,
+    relative_value_iteration,
+    value_iteration,
+)
 from auvplan.mission.mission import Mission, load_mission
 from auvplan.sim.runner import run_mission
 from benchmarks.common import Config, Row, register_suite
+from benchmarks.grids import GridSpec, cube_grid
 
 LEARN = ("q_learning", "dyna_q")
 
@@ -91,6 +104,47 @@ def algorithms(scenario: str = "pipeline-current") -> list[dict[str, Any]]:
     return rows
 
 
+def time_limits(limits: tuple[float, ...] = (0.1, 1.0, 5.0), n: int = 60) -> list[Row]:
+    """Wall time of each algorithm under each limit on the n^3 slippery grid with
+    gamma = 1 - 1e-6 and epsilon = 1e-12 (nothing converges in minutes)."""
+    mdp = cube_grid(GridSpec(n, gamma=1.0 - 1e-6, slip=0.1))
+    big = 10**12
+    runs: dict[str, Any] = {
+        "value_iteration": lambda t: value_iteration(
+            mdp, epsilon=1e-12, max_iter=big, time_limit_s=t
+        ),
+        "value_iteration symmetric-gauss-seidel": lambda t: value_iteration(
+            mdp, 1e-12, big, "symmetric-gauss-seidel", "lower-bound", time_limit_s=t
+        ),
+        "policy_iteration modified": lambda t: policy_iteration(
+            mdp, evaluation="modified", epsilon=1e-12, max_iter=big, time_limit_s=t
+        ),
+        "prioritized_sweeping": lambda t: prioritized_sweeping(mdp, 1e-12, time_limit_s=t),
+        "relative_value_iteration": lambda t: relative_value_iteration(
+            mdp, epsilon=1e-14, max_iter=big, time_limit_s=t
+        ),
+        "q_learning": lambda t: q_learning(mdp, n_steps=big, seed=0, time_limit_s=t),
+        "dyna_q": lambda t: dyna_q(mdp, n_steps=big, seed=0, time_limit_s=t),
+    }
+    rows: list[Row] = []
+    for name, run in runs.items():
+        run(0.01)  # load the kernels
+        row: Row = {"algorithm": name}
+        for limit in limits:
+            t0 = time.perf_counter()
+            res = run(limit)
+            row[f"{limit:g} s: took s"] = round(time.perf_counter() - t0, 3)
+            row[f"{limit:g} s: units"] = getattr(res, "iterations", getattr(res, "steps", 0))
+            row[f"{limit:g} s: stopped by"] = res.stopped_by
+        rows.append(row)
+    return rows
+
+
+def run_time_limits(cfg: Config) -> list[Row]:
+    """Time limits on a problem too big for them (quick: 0.1 s and 1 s)."""
+    return time_limits((0.1, 1.0) if cfg.quick else (0.1, 1.0, 5.0))
+
+
 def run_replan(cfg: Config) -> list[Row]:
     """Replanning latency on pipeline-current (quick: 2 missions, full: 5)."""
     return latency(repeats=2 if cfg.quick else 5)
@@ -102,6 +156,12 @@ def run_replan_algorithms(cfg: Config) -> list[Row]:
 
 
 register_suite("replan", run_replan, "Replanning on pipeline-current, 30^3 with headings")
+register_suite(
+    "budgets",
+    run_time_limits,
+    "Time limits: each planner and learner on a 60^3 problem that needs minutes",
+    default=False,
+)
 register_suite(
     "replan-algorithms",
     run_replan_algorithms,
