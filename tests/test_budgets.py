@@ -44,7 +44,7 @@ from auvplan.mdp import (
     value_iteration,
 )
 from auvplan.mission.mission import Mission
-from auvplan.mission.schema import MissionFile
+from auvplan.mission.schema import MissionFile, PipelineMission
 from auvplan.world.grid import BoxCells, Grid, box_cells, chebyshev
 from auvplan.world.model import WorldModel
 from auvplan.world.objects import Obstacle
@@ -280,7 +280,7 @@ cells_st = st.tuples(st.integers(-1, 7), st.integers(-1, 5), st.integers(-1, 6))
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(st.booleans(), st.lists(cells_st, max_size=8)), max_size=12))
 def test_occupancy_behaves_like_a_set_of_the_grid_cells(ops: list[Any]) -> None:
-    occ, ref = Occupancy(GRID.shape), set()
+    occ, ref = Occupancy(GRID.shape), set[tuple[int, int, int]]()
     for add, cells in ops:
         inside = {c for c in cells if GRID.contains(c)}
         if add:
@@ -427,7 +427,9 @@ def test_a_patched_corridor_model_equals_a_fresh_build() -> None:
     data = pipeline_data([40, 40, 20], [[30, 30, 15], [36, 30, 15]], memory_limit_mb=16)
     mission = Mission(MissionFile.model_validate(data), "t")
     model = mission.new_world_model()
-    r = mission.spec.mission.rewards  # type: ignore[union-attr]
+    task = mission.spec.mission
+    assert isinstance(task, PipelineMission)
+    r = task.rewards
     rewards = PipelineRewardSpec(r.entrance, r.completion, r.energy_per_wh)
     spec = mission.spec.adapter
     region, _ = planning_region(
@@ -481,7 +483,7 @@ import json
 from auvplan.adapter.adapter import MissionAdapter
 from auvplan.adapter.budget import candidate_regions
 from auvplan.mission.mission import Mission
-from auvplan.mission.schema import MissionFile
+from auvplan.mission.schema import MissionFile, PipelineMission
 data = {
     "name": "middle",
     "world": {"size": [500, 500, 100], "start": [2, 2, 0], "start_heading": "E",
