@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, MutableSet
 from itertools import islice
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,10 +38,11 @@ UPDATE_BATCH = 1 << 16
 class Occupancy(MutableSet[Cell]):
     """The blocked cells of a grid of ``shape`` (see the module docstring)."""
 
-    __slots__ = ("_count", "array")
+    __slots__ = ("_count", "_shape", "array")
 
     def __init__(self, shape: tuple[int, int, int], cells: Iterable[Cell] = ()) -> None:
         self.array: NDArray[np.bool_] = np.zeros(shape, dtype=bool)
+        self._shape = (int(shape[0]), int(shape[1]), int(shape[2]))
         self._count = 0
         self.update(cells)
 
@@ -54,13 +55,11 @@ class Occupancy(MutableSet[Cell]):
 
     # ------------------------------------------------------------------ the set API
     def __contains__(self, cell: object) -> bool:
-        if not isinstance(cell, tuple) or len(cell) != 3:
-            return False
-        x, y, z = cell
-        nx, ny, nz = self.array.shape
         try:
-            return 0 <= x < nx and 0 <= y < ny and 0 <= z < nz and bool(self.array[x, y, z])
-        except (TypeError, IndexError):
+            x, y, z = cast(Cell, cell)
+            nx, ny, nz = self._shape
+            return 0 <= x < nx and 0 <= y < ny and 0 <= z < nz and self.array.item(x, y, z)
+        except (TypeError, ValueError):  # not three integer coordinates
             return False
 
     def __len__(self) -> int:
