@@ -21,6 +21,7 @@ from auvplan.adapter.adapter import MissionAdapter, ReplanResult
 from auvplan.adapter.pipeline import advance_phase
 from auvplan.adapter.record import ReplanRecord
 from auvplan.control.surfacing import SurfaceGuide
+from auvplan.following import Decision, evade, make_tracker, nominal_cell
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive, steer, steer_heading
 from auvplan.vehicle import Mode, VehicleState
@@ -39,17 +40,6 @@ SURFACING = ("surface", "emergencySurface")  # closed loop on the world model's 
 STEERED = (*SURFACING, "waitForTarget", "followTarget", "hover")  # no planned expansion
 MAX_REPLANS_PER_STEP = 3
 MAX_DECISION_PASSES = 64
-SAFETY_RADIUS = 1  # followTarget never moves within this Chebyshev distance of the whale
-
-
-@dataclass
-class Decision:
-    """What the executive wants done this step: an action, or the end of the mission."""
-
-    action: int | None
-    primitive: str
-    expected: PlannedStep | None = None
-    end: bool = False
 
 
 @dataclass
@@ -127,7 +117,7 @@ class Executive:
         self.ended = False
         self.timed_out = False
         self.surfacing = SurfaceGuide()
-        self.whale = WhaleFollower(mission, adapter, self.replans.append)
+        self.whale = make_tracker(mission, adapter, self.replans.append)
 
     # ------------------------------------------------------------------ plans
     def set_plan(self, plan: Plan, vehicle: VehicleState) -> None:
@@ -418,7 +408,7 @@ class Executive:
     ) -> bool:
         if decision.action is None:
             return False
-        nxt = _nominal(vehicle.cell, vehicle.heading, decision.action)
+        nxt = nominal_cell(vehicle.cell, vehicle.heading, decision.action)
         return nxt != vehicle.cell and nxt in model.blocked
 
     def plan_blocked(self, model: WorldModel) -> bool:
@@ -449,7 +439,7 @@ class Executive:
         flag what needs a replan."""
         model.feel_current(origin, vehicle.cell, pushed)
         if contact and decision.action is not None:
-            model.add_blocked({_nominal(origin, vehicle.heading, decision.action)})
+            model.add_blocked({nominal_cell(origin, vehicle.heading, decision.action)})
         if self.mission.pipeline is not None:
             levels = self.adapter.sensor_levels(vehicle)
             view = levels.view if levels is not None else -1
@@ -549,94 +539,3 @@ class Executive:
         self.plan = Plan([Primitive("emergencySurface")], "executive")
         self.index = 0
         self._started = False
-
-
-def _nominal(cell: Cell, heading: int, action: int) -> Cell:
-    """The cell `action` moves to from `cell` facing `heading`, in still water (a turn or
-    hover: `cell` itself)."""
-    delta, _ = action_effect(action, heading)
-    return (cell[0] + int(delta[0]), cell[1] + int(delta[1]), cell[2] + int(delta[2]))
-
-
-def evade(vehicle: VehicleState, whale: Cell, preferred: int, inside: object) -> int:
-    """`preferred` unless it ends within SAFETY_RADIUS + 1 of the whale; then the move that
-    gets farthest from it (the preferred one first among equals)."""
-
-    def after(a: int) -> Cell:
-        nxt = _nominal(vehicle.cell, vehicle.heading, a)
-        return nxt if inside(nxt) else vehicle.cell  # type: ignore[operator]
-
-    if chebyshev(after(preferred), whale) > SAFETY_RADIUS + 1:
-        return preferred
-    order = [preferred] + [int(a) for a in SimpleAction if a != preferred]
-    return max(order, key=lambda a: chebyshev(after(a), whale))
-
-
-class WhaleFollower:
-    """The whale primitives: waitForTarget holds station until the camera perceives the
-    whale; followTarget follows it with the adapter's relative policy, inside the mission
-    area and never next to the whale's predicted cell, until the track is lost (no sighting
-    for `track_timeout` steps) or the whale has been followed for `follow_steps` steps."""
-
-    def __init__(self, mission: Mission, adapter: MissionAdapter, record: object) -> None:
-        self.mission = mission
-        self.adapter = adapter
-        self.record = record
-        self.key: tuple[Cell, float] | None = None
-        self.policy: np.ndarray | None = None
-        self.wmdp: object = None
-        self.first_perceived_step: int | None = None
-        self.tracking_steps = 0
-        self.lost_step: int | None = None
-        self.failure: str | None = None
-
-    def step(
-        self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int, taken: int
-    ) -> Decision | None:
-        m = self.mission.spec.mission
-        if prim.name == "waitForTarget":
-            if model.whale is not None:
-                return None
-            limit = prim.params.get("steps") or getattr(m, "wait_timeout", 80)
-            if taken > int(limit):  # type: ignore[call-overload]
-                self.failure = f"the whale did not come into the camera's view in {taken - 1} steps"
-                return Decision(None, prim.describe())
-            return Decision(int(SimpleAction.HOVER), prim.describe())
-        track = model.whale
-        timeout = int(getattr(m, "track_timeout", 8))
-        if track is None or step - track.step > timeout:
-            self.lost_step = step
-            model.lose_whale()
-            return None
-        if self.tracking_steps >= int(getattr(m, "follow_steps", 10**9)):
-            return None
-        self._ensure_policy(track.velocity, step)
-        return Decision(self._follow_action(vehicle, track.predict(step)), prim.describe())
-
-    def _ensure_policy(self, velocity: tuple[float, float, float], step: int) -> None:
-        from auvplan.adapter.whale import dominant_direction
-
-        direction, speed = dominant_direction(velocity)
-        key = (direction, round(speed * 2) / 2)
-        if key == self.key:
-            return
-        cause = (
-            "whale perceived: follow policy"
-            if self.key is None
-            else (f"whale course estimate changed to {list(direction)} at {key[1]} cells/step")
-        )
-        wm, policy, record = self.adapter.whale_policy(velocity, cause, step)
-        self.record(record)  # type: ignore[operator]
-        self.key, self.wmdp, self.policy = key, wm, policy
-
-    def _follow_action(self, vehicle: VehicleState, whale: Cell) -> int:
-        assert self.policy is not None
-        rel = tuple(vehicle.cell[i] - whale[i] for i in range(3))
-        a = int(self.policy[self.wmdp.encode(rel, vehicle.heading)])  # type: ignore[attr-defined]
-        nxt = _nominal(vehicle.cell, vehicle.heading, a)
-        area = self.mission.spec.mission.area  # type: ignore[union-attr]
-        inside = all(area.lo[i] <= nxt[i] <= area.hi[i] for i in range(3))
-        self.tracking_steps += 1
-        if not inside or chebyshev(nxt, whale) <= SAFETY_RADIUS:
-            return int(SimpleAction.HOVER)
-        return a

@@ -30,7 +30,6 @@ from auvplan.mission.schema import WhaleMission
 from auvplan.vehicle import EnergyModel
 from auvplan.world.grid import (
     ACTION_NAMES,
-    HEADING_VECTORS,
     N_ACTIONS,
     N_HEADINGS,
     Cell,
@@ -89,21 +88,6 @@ def dominant_direction(velocity: tuple[float, float, float]) -> tuple[Cell, floa
     return (d[0], d[1], d[2]), min(1.0, float(np.linalg.norm(v)))
 
 
-def _in_view(
-    camera: Camera, rel: NDArray[np.int64], heading: NDArray[np.int64]
-) -> NDArray[np.bool_]:
-    """Whether the whale (at -rel from the vehicle) is inside the camera's view."""
-    t = -rel
-    dist = np.sqrt((t.astype(float) ** 2).sum(-1))
-    horiz = np.hypot(t[..., 0], t[..., 1])
-    hv = HEADING_VECTORS[heading]
-    dot = t[..., 0] * hv[..., 0] + t[..., 1] * hv[..., 1]
-    cos_half = np.cos(np.radians(camera.fov_deg / 2)) - 1e-12
-    with np.errstate(invalid="ignore", divide="ignore"):
-        inside = np.where(horiz > 0, dot / np.where(horiz > 0, horiz, 1.0) >= cos_half, True)
-    return (dist <= camera.range_cells) & inside
-
-
 def whale_reward(
     rel: NDArray[np.int64],
     heading: NDArray[np.int64] | int,
@@ -115,7 +99,7 @@ def whale_reward(
     rel = np.asarray(rel, dtype=np.int64)
     d = np.abs(rel).max(-1)
     lo, hi = rewards.band
-    view = _in_view(camera, rel, np.broadcast_to(np.asarray(heading), d.shape))
+    view = camera.sees(-rel, np.broadcast_to(np.asarray(heading), d.shape))
     return np.where(
         d == 0,
         rewards.collision,

@@ -26,6 +26,7 @@ from auvplan.world.model import WorldModel
 from auvplan.world.objects import DIRECTIONS, Current, Obstacle, Pipeline, Whale
 from auvplan.world.perception import Camera, ImagingSonar
 from auvplan.world.truth import WorldTruth
+from auvplan.world.whale_belief import WhaleBelief, WhaleMotionModel
 
 
 def current_from_spec(spec: CurrentSpec) -> Current:
@@ -94,13 +95,23 @@ class Mission:
             whale=self.whale,
         )
 
-    def new_world_model(self) -> WorldModel:
+    def new_world_model(self, seed: int | None = None) -> WorldModel:
         """The vehicle's belief at the start: the grid, the charted pipeline and the charted
-        obstacles (filled box by box into the model's occupancy grid)."""
+        obstacles (filled box by box into the model's occupancy grid); for a whale mission
+        with `tracker: belief`, an empty particle filter seeded from `seed` (default: the
+        mission's seed)."""
         spread = self.spec.adapter.current_spread
         model = WorldModel(self.grid, pipeline=self.pipeline, current_spread=spread)
         for ob in self.charted_obstacles:
             model.blocked.add_box(ob.lo, ob.hi)
+        m = self.spec.mission
+        if isinstance(m, WhaleMission) and m.tracker == "belief":
+            b = m.belief
+            model.whale_belief = WhaleBelief(
+                b.particles,
+                (self.spec.seed if seed is None else seed) + 104_729,
+                WhaleMotionModel(b.turn_prob, b.velocity_noise, 1.0),
+            )
         return model
 
     def new_vehicle(self) -> VehicleState:

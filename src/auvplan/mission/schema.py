@@ -226,8 +226,42 @@ class WhaleRewards(_Strict):
     energy_per_wh: Real = Field(default=0.03, ge=0.0, le=MAX_REWARD, description="in [0, 1e6]")
 
 
+class BeliefTrackerSpec(_Strict):
+    """The belief tracker's settings (docs/missions.md, "Whale tracking on a belief")."""
+
+    particles: Int = Field(
+        default=600, ge=50, le=20_000, description="particles of the filter; in [50, 20,000]"
+    )
+    spread_limit: Real = Field(
+        default=4.0,
+        ge=0.5,
+        le=100.0,
+        description="cells; the vehicle gives up and returns to the start when the belief's "
+        "RMS spread exceeds it; in [0.5, 100]",
+    )
+    turn_prob: Probability = Field(
+        default=0.08, description="the motion model's chance of a turn per step; in [0, 1]"
+    )
+    velocity_noise: Real = Field(
+        default=0.08, ge=0.0, le=1.0, description="cells/step per step; in [0, 1]"
+    )
+    planner: Literal["qmdp", "pomcp"] = Field(
+        default="qmdp", description="QMDP over the relative whale MDP, or POMCP online"
+    )
+    simulations: Int = Field(
+        default=120, ge=1, le=100_000, description="POMCP simulations a step; in [1, 100,000]"
+    )
+    depth: Int = Field(default=8, ge=1, le=100, description="POMCP search depth; in [1, 100]")
+
+
 class WhaleMission(_Strict):
     type: Literal["whale_tracking"]
+    tracker: Literal["thesis", "belief"] = Field(
+        default="thesis",
+        description="thesis: the last sighting, lost after track_timeout unseen steps; "
+        "belief: a particle filter, and planning on it",
+    )
+    belief: BeliefTrackerSpec = Field(default_factory=BeliefTrackerSpec)
     whale: WhaleSpec
     area: Box
     window: Int = Field(default=6, ge=3, le=12, description="cells; an int in [3, 12]")

@@ -21,6 +21,9 @@ from auvplan.world.grid import ACTION_NAMES, Cell, chebyshev
 from auvplan.world.model import WorldModel
 from auvplan.world.truth import WorldTruth
 
+BELIEF_SAMPLE_EVERY = 5
+BELIEF_SAMPLE_SIZE = 40
+
 
 class Simulation:
     """One mission run. Build it, call `run()`, read the returned RunLog."""
@@ -42,6 +45,7 @@ class Simulation:
         self.adapter = MissionAdapter(mission, seed=self.seed, learning_progress=learning_progress)
         self.executive = Executive(mission, self.adapter, self.replan)
         self.fired: set[int] = set()
+        self.belief: list[dict[str, object]] = []
         self.inspected: dict[int, str] = {}
         self.log = RunLog(
             scenario=mission.name,
@@ -148,22 +152,40 @@ class Simulation:
             self.executive.perceived(self.model, new)
         camera = self.mission.camera
         whale = self.truth.whale_cell(step)
-        if camera is not None and whale is not None and v.has("camera"):
-            if camera.perceive(v.cell, v.heading, whale, self.rng):
-                w = self.executive.whale
-                if w.first_perceived_step is None:
-                    w.first_perceived_step = step
-                    self.log.events.append(
-                        EventRecord(
-                            step,
-                            "perception",
-                            f"whale perceived at {list(whale)}",
-                            {"sensor": "camera", "whale": list(whale)},
-                        )
+        if camera is None or whale is None or not v.has("camera"):
+            return
+        detected = camera.perceive(v.cell, v.heading, whale, self.rng)
+        if detected:
+            w = self.executive.whale
+            if w.first_perceived_step is None:
+                w.first_perceived_step = step
+                self.log.events.append(
+                    EventRecord(
+                        step,
+                        "perception",
+                        f"whale perceived at {list(whale)}",
+                        {"sensor": "camera", "whale": list(whale)},
                     )
-                self.model.see_whale(whale, step)
-                if self.log.step_records:
-                    self.log.step_records[-1].whale_perceived = True
+                )
+            if self.log.step_records:
+                self.log.step_records[-1].whale_perceived = True
+        self.model.observe_whale(camera, v.cell, v.heading, whale if detected else None, step)
+        self._trace_belief(step)
+
+    def _trace_belief(self, step: int) -> None:
+        """Log the belief: its mean and spread every step, a sample of its particles every
+        BELIEF_SAMPLE_EVERY steps (for the figures and the report)."""
+        b = self.model.whale_belief
+        if b is None or not b.started or (self.belief and self.belief[-1]["step"] == step):
+            return
+        entry: dict[str, object] = {
+            "step": step,
+            "mean": [round(float(x), 3) for x in b.mean],
+            "spread": round(b.spread, 4),
+        }
+        if step % BELIEF_SAMPLE_EVERY == 0:
+            entry["particles"] = np.round(b.sample(BELIEF_SAMPLE_SIZE), 2).tolist()
+        self.belief.append(entry)
 
     def _inspect(self) -> None:
         """Truth-side bookkeeping: pipeline cells imaged by a working sensor."""
@@ -300,6 +322,9 @@ class Simulation:
             "track_lost_step": w.lost_step,
             "returned_to_start": returned,
             "mean_follow_distance": round(float(np.mean(dists)), 4) if dists else None,
+            "tracker": getattr(self.mission.spec.mission, "tracker", "thesis"),
+            "belief": self.belief,
+            "planning_s": [round(t, 6) for t in getattr(w, "planning_s", [])],
             "whale_path": [list(self.truth.whale_cell(t) or ()) for t in range(self.log.steps + 1)],
         }
 

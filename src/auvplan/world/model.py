@@ -21,6 +21,8 @@ from numpy.typing import NDArray
 from auvplan.world.grid import Cell, Grid
 from auvplan.world.objects import Pipeline
 from auvplan.world.occupancy import OccupancyField
+from auvplan.world.perception import Camera
+from auvplan.world.whale_belief import WhaleBelief
 
 #: The strength assumed for a believed current cell, at least (a felt current is real).
 MIN_BELIEVED_STRENGTH = 0.05
@@ -117,7 +119,9 @@ class WorldModel:
     currents: list[BelievedCurrent] = field(default_factory=list)
     current_spread: int = 1
     whale: WhaleTrack | None = None
+    whale_belief: WhaleBelief | None = None
     version: int = 0
+    _observed_step: int = -1
 
     # ---------------------------------------------------------------- updates
     def add_blocked(self, cells: Iterable[Cell]) -> bool:
@@ -159,6 +163,24 @@ class WorldModel:
         cur.cells |= new
         self.version += 1
         return bool(new)
+
+    def observe_whale(
+        self, camera: Camera, cell: Cell, heading: int, detected: Cell | None, step: int
+    ) -> None:
+        """One step's camera observation of the whale: a detection at `detected`, or None
+        (looked from (cell, heading) and saw nothing). A detection extends the sightings;
+        the belief, if the mission keeps one, first predicts the whale's motion since the
+        last observation, then weighs its particles by this one (non-detections too)."""
+        if detected is not None:
+            self.see_whale(detected, step)
+        b = self.whale_belief
+        if b is None:
+            return
+        for _ in range(max(0, step - max(self._observed_step, 0))):
+            b.predict()
+        if step > self._observed_step:
+            b.update(camera, cell, heading, detected)
+            self._observed_step = step
 
     def see_whale(self, cell: Cell, step: int) -> None:
         if self.whale is None:

@@ -10,11 +10,12 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Collection
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from auvplan.world.grid import HEADING_VECTORS, Cell, chebyshev
 from auvplan.world.occupancy import Occupancy
@@ -26,15 +27,32 @@ class Camera:
     fov_deg: float = 120.0
     detection_prob: float = 1.0
 
+    def sees(
+        self, offset: NDArray[np.integer[Any]], heading: NDArray[np.integer[Any]] | int
+    ) -> NDArray[np.bool_]:
+        """Whether targets at `offset` = target - vehicle cell (..., 3) are in view from
+        `heading` (broadcast): within `range_cells` (Euclidean) and, unless straight above
+        or below, within fov_deg / 2 of the heading in the horizontal plane. The one
+        definition of the camera's view: the simulator, the whale MDP and the whale belief
+        use it."""
+        t = np.asarray(offset, dtype=np.float64)
+        dist = np.sqrt((t**2).sum(-1))
+        horiz = np.hypot(t[..., 0], t[..., 1])
+        hv = HEADING_VECTORS[np.asarray(heading)]
+        dot = t[..., 0] * hv[..., 0] + t[..., 1] * hv[..., 1]
+        cos_half = np.cos(np.radians(self.fov_deg / 2)) - 1e-12
+        with np.errstate(invalid="ignore", divide="ignore"):
+            inside = np.where(horiz > 0, dot / np.where(horiz > 0, horiz, 1.0) >= cos_half, True)
+        return np.asarray((dist <= self.range_cells) & inside)
+
     def in_view(self, cell: Cell, heading: int, target: Cell) -> bool:
-        dx, dy, dz = (target[i] - cell[i] for i in range(3))
-        if math.sqrt(dx * dx + dy * dy + dz * dz) > self.range_cells:
-            return False
-        if dx == 0 and dy == 0:
-            return True
-        hx, hy, _ = HEADING_VECTORS[heading]
-        cos = (dx * hx + dy * hy) / math.hypot(dx, dy)
-        return cos >= math.cos(math.radians(self.fov_deg / 2)) - 1e-12
+        return bool(self.sees(np.subtract(target, cell), heading))
+
+    def in_view_many(
+        self, cell: Cell, heading: int, targets: NDArray[np.integer[Any]]
+    ) -> NDArray[np.bool_]:
+        """in_view for each row of `targets` (n, 3)."""
+        return self.sees(np.asarray(targets) - np.asarray(cell), heading)
 
     def perceive(
         self, cell: Cell, heading: int, target: Cell | None, rng: np.random.Generator

@@ -1,0 +1,182 @@
+"""Planning on the whale belief: QMDP over the relative whale MDP, or POMCP online.
+
+Courses. The relative whale MDP (adapter/whale.py) assumes the whale swims one axis
+direction d at speed s. The belief tracker solves it once for every course the belief can
+hold: d in {+x, -x, +y, -y, +z (down), -z (up)} and s in {0.5, 1}, plus the still whale (13 models,
+each warm-started from the last). A particle's course is the dominant axis of its velocity,
+speed rounded to the nearer of 0.5 and 1 (still below 0.25 cells per step).
+
+QMDP (Littman, Cassandra & Kaelbling 1995). With particle weights w_i, relative states
+s_i = (clip(vehicle - round(p_i), -W, W), heading) and course models b(i):
+
+    a* = argmax_a  sum_i w_i Q_b(i)(s_i, a).
+
+It assumes the whale's state is known after one step, so it looks for the whale where the
+belief's mass is, with the camera pointing there; it does not plan looks for their own sake.
+
+POMCP (mdp/pomcp.py) searches the histories of the same problem: the vehicle's simple
+actions, the belief's motion model for the whale, the camera's observation model, the whale
+MDP's reward; its rollouts follow the QMDP action of the single sampled state.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auvplan.adapter.adapter import solve
+from auvplan.adapter.record import ReplanRecord
+from auvplan.adapter.whale import WhaleMDP, WhaleRewardSpec, build_whale_mdp, whale_reward
+from auvplan.mdp.pomcp import pomcp
+from auvplan.mission.mission import Mission
+from auvplan.mission.schema import WhaleMission
+from auvplan.world.grid import N_ACTIONS, N_HEADINGS, Cell, action_effect
+from auvplan.world.whale_belief import WhaleBelief
+
+AXES: tuple[Cell, ...] = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
+SPEEDS = (0.5, 1.0)
+STILL = 2 * len(AXES)  # the index of the still whale's model
+
+
+def course_index(vel: NDArray[np.float64]) -> NDArray[np.int64]:
+    """The course model of each velocity (n, 3): axis * 2 + speed bucket, STILL if slow."""
+    v = np.asarray(vel, dtype=np.float64)
+    axis = np.abs(v).argmax(axis=1)
+    sign = np.take_along_axis(v, axis[:, None], axis=1)[:, 0] < 0
+    speed = np.linalg.norm(v, axis=1)
+    bucket = (speed > 0.75).astype(np.int64)
+    idx = (2 * axis + sign) * 2 + bucket
+    return np.where(speed < 0.25, STILL, idx).astype(np.int64)
+
+
+@dataclass
+class CourseModels:
+    """The relative whale MDP solved for every course, with its action values Q."""
+
+    models: list[WhaleMDP]
+    Q: NDArray[np.float64]  # (courses, states, actions)
+    record: ReplanRecord
+
+    @property
+    def window(self) -> int:
+        return self.models[0].window
+
+    def states(self, vehicle: Cell, heading: int, whales: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Relative state index of the vehicle against each whale position (n, 3)."""
+        W = self.window
+        n = 2 * W + 1
+        rel = np.clip(np.asarray(vehicle) - np.rint(whales).astype(np.int64), -W, W) + W
+        return ((rel[:, 0] * n + rel[:, 1]) * n + rel[:, 2]) * N_HEADINGS + heading
+
+
+def course_models(mission: Mission, spec: Any, seed: int, step: int) -> CourseModels:
+    """Solve the relative whale MDP for every course (see module docstring)."""
+    t0 = time.perf_counter()
+    m = mission.spec.mission
+    assert isinstance(m, WhaleMission) and mission.camera is not None
+    rewards = WhaleRewardSpec.of(m)
+    courses = [(d, s) for d in AXES for s in SPEEDS] + [((0, 0, 0), 0.0)]
+    models, Qs, V, iterations = [], [], None, 0
+    for d, s in courses:
+        wm = build_whale_mdp(m.window, d, s, mission.camera, rewards, mission.energy, spec.gamma)
+        sol = solve(wm.mdp, spec, 0, seed, V)
+        assert sol.V is not None
+        V, iterations = sol.V, iterations + sol.iterations
+        models.append(wm)
+        Qs.append(wm.mdp.q_values(V))
+    n = models[0].mdp.n_states
+    record = ReplanRecord(
+        f"whale perceived: belief tracker models for {len(courses)} courses",
+        step,
+        time.perf_counter() - t0,
+        n * len(courses),
+        spec.algorithm,
+        1,
+        True,
+        iterations,
+    )
+    return CourseModels(models, np.stack(Qs), record)
+
+
+def qmdp_action(models: CourseModels, belief: WhaleBelief, vehicle: Cell, heading: int) -> int:
+    """a* = argmax_a sum_i w_i Q_b(i)(s_i, a) (module docstring)."""
+    s = models.states(vehicle, heading, belief.pos)
+    q = models.Q[course_index(belief.vel), s]  # (n, actions)
+    return int(np.argmax(belief.w @ q))
+
+
+@dataclass(frozen=True)
+class _WhaleProblem:
+    """The generative model POMCP searches: (vehicle cell, heading, whale p, whale v)."""
+
+    models: CourseModels
+    belief: WhaleBelief
+    camera: Any
+    rewards: WhaleRewardSpec
+    energy: Any
+    area: tuple[Cell, Cell]
+
+    def step(self, state: Any, a: int, rng: np.random.Generator) -> tuple[Any, Any, float, bool]:
+        cell, h, p, v = state
+        delta, new_h = action_effect(a, h)
+        nxt = (cell[0] + int(delta[0]), cell[1] + int(delta[1]), cell[2] + int(delta[2]))
+        lo, hi = self.area
+        whale = tuple(int(x) for x in np.rint(p))
+        if not all(lo[i] <= nxt[i] <= hi[i] for i in range(3)) or nxt == whale:
+            nxt = cell
+        m = self.belief.motion
+        if rng.random() < m.turn_prob:
+            ang, sp = rng.uniform(0, 2 * np.pi), rng.uniform(0, m.max_speed)
+            v = (sp * np.cos(ang), sp * np.sin(ang), 0.0)
+        p = (p[0] + v[0], p[1] + v[1], p[2] + v[2])
+        whale = tuple(int(x) for x in np.rint(p))
+        rel = np.array([nxt[i] - whale[i] for i in range(3)])
+        h2 = int(new_h)
+        seen = bool(self.camera.sees(-rel, h2)) and rng.random() < self.camera.detection_prob
+        r = float(whale_reward(rel, h2, self.camera, self.rewards))
+        r -= self.rewards.energy_per_wh * float(self.energy.step_energy(a, h))
+        return (nxt, h2, p, v), (whale if seen else None), r, False
+
+    def rollout(self, state: Any) -> int:
+        cell, h, p, v = state
+        s = self.models.states(cell, h, np.asarray([p]))
+        b = course_index(np.asarray([v]))
+        return int(np.argmax(self.models.Q[b[0], s[0]]))
+
+
+def pomcp_action(
+    models: CourseModels,
+    belief: WhaleBelief,
+    vehicle: Cell,
+    heading: int,
+    mission: Mission,
+    settings: Any,
+    rng: np.random.Generator,
+    gamma: float,
+) -> int:
+    """The POMCP action from the belief's particles (module docstring)."""
+    m = mission.spec.mission
+    assert isinstance(m, WhaleMission)
+    area = (m.area.lo, m.area.hi)
+    rewards = WhaleRewardSpec.of(m)
+    problem = _WhaleProblem(models, belief, mission.camera, rewards, mission.energy, area)
+    k = min(belief.n, 200)
+    idx = rng.choice(belief.n, size=k, p=belief.w)
+    particles = [
+        (vehicle, heading, tuple(belief.pos[i]), tuple(belief.vel[i])) for i in idx
+    ]
+    result = pomcp(
+        problem.step,
+        particles,
+        N_ACTIONS,
+        problem.rollout,
+        rng,
+        gamma=gamma,
+        simulations=settings.simulations,
+        depth=settings.depth,
+    )
+    return result.action

@@ -1,0 +1,160 @@
+"""The vehicle's belief over where the whale is: a particle filter (Thrun et al.,
+Probabilistic Robotics, ch. 4), part of the world model.
+
+State of a particle: position p (cells, continuous) and velocity v (cells per step).
+
+Motion model (piecewise-straight swimming with turns; the shape of the whale's path is not
+known to the vehicle). Each step, independently per particle:
+
+    with probability turn_prob:  v <- s * u,  u a new horizontal course, uniform in angle,
+                                 s ~ U(0, max_speed)                          (a turn)
+    otherwise:                   v <- v + N(0, velocity_noise^2 I)            (a wobble)
+    |v| is clipped to max_speed, then p <- p + v.
+
+Observation model: the camera's (auvplan.world.perception.Camera). A whale in the camera's
+view (range and field of view from the vehicle's cell and heading) is detected with
+probability P_d = detection_prob; a detection reports the whale's cell c. The likelihood of
+a particle at p (cell round(p)):
+
+    detection at c:   L = P_d * [round(p) in view] * exp(-|p - c|^2 / (2 sigma^2))
+    no detection:     L = 1 - P_d * [round(p) in view]
+
+so a look that saw nothing lowers the weight of the particles in view: the whale is
+probably not where the camera looked. Weights are multiplied by L and normalised; when the
+effective sample size 1 / sum(w^2) falls below N / 2 the particles are resampled
+(systematic resampling) and jittered by N(0, jitter^2) in position and velocity. If every
+weight vanishes (the whale is nowhere the particles said), the filter restarts around a
+detection, or keeps its particles with uniform weights after a non-detection.
+
+Spread: the weighted RMS distance of the particles from their mean, in cells. Seeded and
+deterministic: the filter draws from its own numpy Generator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auvplan.world.grid import Cell
+from auvplan.world.perception import Camera
+
+
+@dataclass(frozen=True)
+class WhaleMotionModel:
+    """Parameters of the motion model of the module docstring (cells, steps)."""
+
+    turn_prob: float = 0.08
+    velocity_noise: float = 0.08
+    max_speed: float = 1.0
+
+
+class WhaleBelief:
+    """A particle filter over the whale's position and velocity (see module docstring)."""
+
+    def __init__(
+        self,
+        n_particles: int,
+        seed: int,
+        motion: WhaleMotionModel | None = None,
+        sigma: float = 0.6,
+        jitter: float = 0.15,
+    ) -> None:
+        self.n = int(n_particles)
+        self.rng = np.random.default_rng(seed)
+        self.motion = motion or WhaleMotionModel()
+        self.sigma, self.jitter = sigma, jitter
+        self.pos = np.zeros((self.n, 3))
+        self.vel = np.zeros((self.n, 3))
+        self.w = np.full(self.n, 1.0 / self.n)
+        self.started = False
+
+    # ------------------------------------------------------------------ filter steps
+    def start(self, cell: Cell) -> None:
+        """Particles around a first sighting, with any horizontal course and speed."""
+        self.pos = np.asarray(cell, dtype=float) + self.rng.uniform(-0.5, 0.5, (self.n, 3))
+        self.vel = self._courses(self.n)
+        self.w = np.full(self.n, 1.0 / self.n)
+        self.started = True
+
+    def _courses(self, k: int) -> NDArray[np.float64]:
+        angle = self.rng.uniform(0.0, 2 * np.pi, k)
+        speed = self.rng.uniform(0.0, self.motion.max_speed, k)
+        return np.stack([speed * np.cos(angle), speed * np.sin(angle), np.zeros(k)], axis=1)
+
+    def predict(self) -> None:
+        """One step of the motion model for every particle."""
+        if not self.started:
+            return
+        m = self.motion
+        turn = self.rng.random(self.n) < m.turn_prob
+        self.vel = self.vel + self.rng.normal(0.0, m.velocity_noise, (self.n, 3))
+        self.vel[turn] = self._courses(int(turn.sum()))
+        speed = np.linalg.norm(self.vel, axis=1)
+        too_fast = speed > m.max_speed
+        self.vel[too_fast] *= (m.max_speed / speed[too_fast])[:, None]
+        self.pos = self.pos + self.vel
+
+    def update(
+        self, camera: Camera, cell: Cell, heading: int, detected: Cell | None
+    ) -> None:
+        """Weigh the particles by the camera's likelihood of this step's observation."""
+        if detected is not None and not self.started:
+            self.start(detected)
+            return
+        if not self.started:
+            return
+        view = camera.in_view_many(cell, heading, np.rint(self.pos).astype(np.int64))
+        pd = camera.detection_prob
+        if detected is None:
+            like = 1.0 - pd * view
+        else:
+            d2 = ((self.pos - np.asarray(detected, dtype=float)) ** 2).sum(axis=1)
+            like = pd * view * np.exp(-d2 / (2 * self.sigma**2))
+        w = self.w * like
+        total = float(w.sum())
+        if total <= 1e-300 or not np.isfinite(total):
+            if detected is not None:
+                self.start(detected)
+            else:
+                self.w = np.full(self.n, 1.0 / self.n)
+            return
+        self.w = w / total
+        if 1.0 / float((self.w**2).sum()) < self.n / 2:
+            self._resample()
+
+    def _resample(self) -> None:
+        """Systematic resampling, then a small jitter against sample impoverishment."""
+        positions = (self.rng.random() + np.arange(self.n)) / self.n
+        idx = np.minimum(np.searchsorted(np.cumsum(self.w), positions), self.n - 1)
+        self.pos = self.pos[idx] + self.rng.normal(0.0, self.jitter, (self.n, 3))
+        self.vel = self.vel[idx] + self.rng.normal(0.0, self.jitter / 2, (self.n, 3))
+        self.w = np.full(self.n, 1.0 / self.n)
+
+    # ------------------------------------------------------------------ summaries
+    @property
+    def mean(self) -> NDArray[np.float64]:
+        return np.asarray(self.w @ self.pos, dtype=np.float64)
+
+    @property
+    def mean_velocity(self) -> NDArray[np.float64]:
+        return np.asarray(self.w @ self.vel, dtype=np.float64)
+
+    @property
+    def spread(self) -> float:
+        """The weighted RMS distance of the particles from their mean (cells)."""
+        d2 = ((self.pos - self.mean) ** 2).sum(axis=1)
+        return float(np.sqrt(self.w @ d2))
+
+    def cell(self) -> Cell:
+        """The mean position's cell: where the whale most probably is."""
+        c = np.rint(self.mean).astype(int)
+        return (int(c[0]), int(c[1]), int(c[2]))
+
+    def sample(self, k: int) -> NDArray[np.float64]:
+        """k particle positions drawn by weight (for figures), from the filter's generator
+        copy so that drawing them never changes the filter's own stream."""
+        rng = np.random.default_rng(self.rng.bit_generator.state["state"]["state"] % 2**63)
+        idx = rng.choice(self.n, size=min(k, self.n), replace=False, p=self.w)
+        return self.pos[idx]
