@@ -5,15 +5,18 @@ Reports, the CLI's JSON and the tests read this object, never the simulator's in
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, Literal, TypeVar
 
 from auvplan.adapter.record import ReplanRecord
+from auvplan.errors import AuvplanError
 
 __all__ = ["EventRecord", "ReplanRecord", "RunLog", "SceneInfo", "StepRecord"]
 
 Outcome = Literal["completed", "aborted", "failed"]
 Cell = tuple[int, int, int]
+_T = TypeVar("_T")
 
 
 @dataclass
@@ -153,3 +156,127 @@ class RunLog:
         if self.pipeline is not None:
             out["pipeline"] = self.pipeline
         return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RunLog:
+        """The run log of a `to_dict()` object (a saved `auvplan run --json`): the exact
+        inverse, ``RunLog.from_dict(log.to_dict()).to_dict() == log.to_dict()``. The keys
+        that `to_dict` merges in from the whale summary come back into `whale`. A missing
+        or malformed field raises AuvplanError naming it."""
+        if not isinstance(data, Mapping):
+            raise AuvplanError(f"run log: expected a JSON object, got {type(data).__name__}")
+        unknown = {k: v for k, v in data.items() if k not in _RUNLOG_KEYS}
+        unit = data.get("energy_unit", "Wh")
+        if unit != "Wh":
+            raise AuvplanError(f"run log: field 'energy_unit': expected 'Wh' (got {unit!r})")
+        return cls(
+            scenario=_field(data, "scenario", str),
+            mission_type=_field(data, "mission_type", str),
+            seed=_field(data, "seed", int),
+            replanner=_field(data, "replanner", bool),
+            outcome=_field(data, "outcome", _outcome),
+            reason=_field(data, "reason", str),
+            steps=_field(data, "steps", int),
+            energy_used_wh=_field(data, "energy_used", float),
+            battery_start_wh=_field(data, "battery_start", float),
+            trajectory=_field(data, "trajectory", lambda v: [_cell(c) for c in v]),
+            step_records=_field(data, "step_records", lambda v: [_step_record(r) for r in v]),
+            replans=_field(data, "replans", lambda v: [_record(ReplanRecord, r) for r in v]),
+            events=_field(data, "events", lambda v: [_record(EventRecord, e) for e in v]),
+            plan=_field(data, "plan", lambda v: [str(p) for p in v]),
+            final_plan=_field(data, "final_plan", lambda v: [str(p) for p in v]),
+            scene=_field(data, "scene", lambda v: None if v is None else _scene(v)),
+            whale=unknown or None,
+            pipeline=_field(data, "pipeline", lambda v: v, default=None),
+            max_steps=_field(data, "max_steps", int),
+            surfaced=_field(data, "surfaced", bool),
+        )
+
+
+_RUNLOG_KEYS = frozenset(
+    (
+        "scenario mission_type seed replanner outcome reason steps energy_used energy_unit "
+        "battery_start replans trajectory events plan final_plan step_records scene "
+        "max_steps surfaced pipeline"
+    ).split()
+)
+_MISSING = object()
+
+
+def _field(
+    data: Mapping[str, Any], key: str, convert: Callable[[Any], _T], default: Any = _MISSING
+) -> _T:
+    """data[key] through `convert`; a missing or malformed value names the field."""
+    if key not in data:
+        if default is not _MISSING:
+            return default
+        raise AuvplanError(f"run log: field '{key}' is missing")
+    value = data[key]
+    if convert in (int, float, str, bool) and not _is(value, convert):
+        name = getattr(convert, "__name__", "")
+        raise AuvplanError(f"run log: field '{key}': expected {name} (got {value!r:.60})")
+    try:
+        return convert(value)
+    except AuvplanError as exc:
+        raise AuvplanError(f"run log: field '{key}': {exc}") from None
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError) as exc:
+        raise AuvplanError(f"run log: field '{key}': malformed ({exc})") from None
+
+
+def _is(value: Any, kind: type) -> bool:
+    if kind is bool:
+        return isinstance(value, bool)
+    if kind is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    return isinstance(value, kind)
+
+
+def _outcome(value: Any) -> Outcome:
+    if value not in ("completed", "aborted", "failed"):
+        raise AuvplanError(f"expected completed, aborted or failed (got {value!r:.60})")
+    return value
+
+
+def _cell(value: Any) -> Cell:
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise AuvplanError(f"expected a cell [x, y, z] (got {value!r:.60})")
+    x, y, z = (int(v) for v in value)
+    return (x, y, z)
+
+
+def _maybe_cell(value: Any) -> Cell | None:
+    return None if value is None else _cell(value)
+
+
+def _record(kind: Any, value: Any) -> Any:
+    if not isinstance(value, Mapping):
+        raise AuvplanError(f"expected an object (got {value!r:.60})")
+    names = {f.name for f in fields(kind)}
+    extra = sorted(set(value) - names)
+    if extra:
+        raise AuvplanError(f"unknown keys {extra}")
+    return kind(**value)
+
+
+def _step_record(value: Any) -> StepRecord:
+    r: StepRecord = _record(StepRecord, value)
+    r.cell = _cell(r.cell)
+    r.pushed = _maybe_cell(r.pushed)
+    r.whale_cell = _maybe_cell(r.whale_cell)
+    return r
+
+
+def _scene(value: Any) -> SceneInfo:
+    s: SceneInfo = _record(SceneInfo, value)
+    s.size = _cell(s.size)
+    s.start = _cell(s.start)
+    s.pipeline = [_cell(c) for c in s.pipeline]
+    s.obstacles = [_cell(c) for c in s.obstacles]
+    if s.area is not None:
+        lo, hi = s.area
+        s.area = (_cell(lo), _cell(hi))
+    s.currents = [dict(c) for c in s.currents]
+    s.obstacle_boxes = [dict(b) for b in s.obstacle_boxes]
+    return s
