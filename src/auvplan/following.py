@@ -185,7 +185,11 @@ class BeliefFollower(WhaleFollower):
                 self.rng,
                 self.adapter.spec.gamma,
             )
-        return qmdp_action(self.models, belief, vehicle.cell, vehicle.heading)
+        camera = self.mission.camera
+        assert camera is not None
+        return qmdp_action(
+            self.models, belief, vehicle.cell, vehicle.heading, camera, self.settings.look_bonus
+        )
 
 
 TRACKERS: dict[str, Callable[[Mission, MissionAdapter, Any], WhaleFollower]] = {

@@ -9,10 +9,13 @@ speed rounded to the nearer of 0.5 and 1 (still below 0.25 cells per step).
 QMDP (Littman, Cassandra & Kaelbling 1995). With particle weights w_i, relative states
 s_i = (clip(vehicle - round(p_i), -W, W), heading) and course models b(i):
 
-    a* = argmax_a  sum_i w_i Q_b(i)(s_i, a).
+    a* = argmax_a [ sum_i w_i Q_b(i)(s_i, a) + look_bonus * P(detect | a) ],
 
-It assumes the whale's state is known after one step, so it looks for the whale where the
-belief's mass is, with the camera pointing there; it does not plan looks for their own sake.
+QMDP assumes the whale's state is known after one step, so by itself it never plans a look
+for its own sake. The second term, an information bonus, does: P(detect | a) is the belief's
+weight in the camera's view after action a (particles moved one step), times P_d, so the
+vehicle turns and moves to look where the belief says the whale is when it has not been
+seen. `look_bonus` (belief.look_bonus) is in reward units; 0 is plain QMDP.
 
 POMCP (mdp/pomcp.py) searches the histories of the same problem: the vehicle's simple
 actions, the belief's motion model for the whale, the camera's observation model, the whale
@@ -35,6 +38,7 @@ from auvplan.mdp.pomcp import pomcp
 from auvplan.mission.mission import Mission
 from auvplan.mission.schema import WhaleMission
 from auvplan.world.grid import N_ACTIONS, N_HEADINGS, Cell, action_effect
+from auvplan.world.perception import Camera
 from auvplan.world.whale_belief import WhaleBelief
 
 AXES: tuple[Cell, ...] = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
@@ -102,11 +106,35 @@ def course_models(mission: Mission, spec: Any, seed: int, step: int) -> CourseMo
     return CourseModels(models, np.stack(Qs), record)
 
 
-def qmdp_action(models: CourseModels, belief: WhaleBelief, vehicle: Cell, heading: int) -> int:
-    """a* = argmax_a sum_i w_i Q_b(i)(s_i, a) (module docstring)."""
+def qmdp_action(
+    models: CourseModels,
+    belief: WhaleBelief,
+    vehicle: Cell,
+    heading: int,
+    camera: Camera,
+    look_bonus: float = 0.0,
+) -> int:
+    """a* = argmax_a [sum_i w_i Q_b(i)(s_i, a) + look_bonus * P(detect | a)] (module
+    docstring)."""
     s = models.states(vehicle, heading, belief.pos)
     q = models.Q[course_index(belief.vel), s]  # (n, actions)
-    return int(np.argmax(belief.w @ q))
+    value = belief.w @ q
+    if look_bonus > 0.0:
+        value = value + look_bonus * detection_chance(belief, vehicle, heading, camera)
+    return int(np.argmax(value))
+
+
+def detection_chance(
+    belief: WhaleBelief, vehicle: Cell, heading: int, camera: Camera
+) -> NDArray[np.float64]:
+    """P(detect | a) for each simple action a: the weight of the particles, moved one step
+    along their velocity, in the camera's view from the pose a leads to, times P_d."""
+    a = np.arange(N_ACTIONS)
+    delta, new_h = action_effect(a, heading)  # (A, 3), (A,)
+    cells = np.asarray(vehicle) + delta
+    ahead = np.rint(belief.pos + belief.vel).astype(np.int64)
+    view = camera.sees(ahead[None, :, :] - cells[:, None, :], new_h[:, None])  # (A, n)
+    return np.asarray(camera.detection_prob * (view @ belief.w), dtype=np.float64)
 
 
 @dataclass(frozen=True)

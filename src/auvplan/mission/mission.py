@@ -110,7 +110,8 @@ class Mission:
             model.whale_belief = WhaleBelief(
                 b.particles,
                 (self.spec.seed if seed is None else seed) + 104_729,
-                WhaleMotionModel(b.turn_prob, b.velocity_noise, 1.0),
+                WhaleMotionModel(b.turn_prob, b.velocity_noise, 1.0, b.miss_trust),
+                bounds=self.spec.world.size,
             )
         return model
 

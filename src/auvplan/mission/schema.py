@@ -233,17 +233,31 @@ class BeliefTrackerSpec(_Strict):
         default=600, ge=50, le=20_000, description="particles of the filter; in [50, 20,000]"
     )
     spread_limit: Real = Field(
-        default=4.0,
+        default=8.0,
         ge=0.5,
         le=100.0,
         description="cells; the vehicle gives up and returns to the start when the belief's "
         "RMS spread exceeds it; in [0.5, 100]",
     )
     turn_prob: Probability = Field(
-        default=0.08, description="the motion model's chance of a turn per step; in [0, 1]"
+        default=0.03, description="the motion model's chance of a turn per step; in [0, 1]"
     )
     velocity_noise: Real = Field(
-        default=0.08, ge=0.0, le=1.0, description="cells/step per step; in [0, 1]"
+        default=0.03, ge=0.0, le=1.0, description="cells/step per step; in [0, 1]"
+    )
+    miss_trust: Probability = Field(
+        default=1.0,
+        description="how much the filter trusts a non-detection: it weighs a particle in view "
+        "by 1 - miss_trust * detection_prob; below 1 for a camera that misses for other "
+        "reasons (occlusion, turbidity); in [0, 1]",
+    )
+    look_bonus: Real = Field(
+        default=2.0,
+        ge=0.0,
+        le=1e6,
+        description="reward units per unit of detection probability: QMDP's information "
+        "bonus, the pull to look where the belief says the whale is; 0: plain QMDP; "
+        "in [0, 1e6]",
     )
     planner: Literal["qmdp", "pomcp"] = Field(
         default="qmdp", description="QMDP over the relative whale MDP, or POMCP online"

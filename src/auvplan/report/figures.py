@@ -42,6 +42,7 @@ MAX_CURRENT_MARKERS = 600
 VEHICLE = "red"
 PIPELINE = "tab:blue"
 CURRENT = "green"
+BELIEF = "#8e44ad"
 WHALE = "green"
 REPLAN = "darkorange"
 OBSTACLE = "dimgray"
@@ -254,6 +255,7 @@ def _draw_run(ax: Any, log: RunLog, dims: int = 3) -> dict[str, Any]:
         if scene.area is not None:
             _draw_area(ax, scene.area[0], scene.area[1], dims, h)
     _draw_whale(ax, log, dims, h)
+    _draw_belief(ax, log, dims, h)
     _draw_vehicle(ax, log, dims, h)
     _draw_replans(ax, log, dims, h)
     _draw_faults(ax, log, dims, h)
@@ -450,6 +452,47 @@ def _draw_whale(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
             edgecolors="darkgreen",
             zorder=5,
         )
+
+
+def _draw_belief(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
+    """The belief tracker's particle cloud (its logged samples) and the belief's mean."""
+    trace = (log.whale or {}).get("belief") or []
+    if not trace:
+        return
+    cloud = [p for b in trace for p in b.get("particles", [])]
+    if cloud:
+        h["belief (particles)"] = _scatter(
+            ax, cloud, dims, marker=".", s=3, color=BELIEF, alpha=0.25, zorder=1
+        )
+    mean = [b["mean"] for b in trace]
+    h["belief mean"] = _line(ax, mean, dims, color=BELIEF, linewidth=1.0, linestyle=":", zorder=3)
+
+
+def plot_belief_spread(log: RunLog, path: str | Path, title: str | None = None) -> Path:
+    """Write the belief's spread (RMS distance of the particles from their mean, cells)
+    against the step, with the steps the camera detected the whale and the spread limit."""
+    trace = (log.whale or {}).get("belief") or []
+    fig = _new_figure((8.0, 3.8))
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot([b["step"] for b in trace], [b["spread"] for b in trace], color=BELIEF,
+            linewidth=1.6, label="belief spread")
+    seen = [r.step + 1 for r in log.step_records if r.whale_perceived]
+    if seen:
+        ax.plot(seen, [0.0] * len(seen), "|", color=WHALE, markersize=10, label="detection")
+    limit = (log.whale or {}).get("spread_limit")
+    if limit is not None:
+        ax.axhline(limit, color=FAULT, linestyle="--", linewidth=1.0, label="spread limit")
+    lost = (log.whale or {}).get("track_lost_step")
+    if lost is not None:
+        ax.axvline(lost, color=EMERGENCY, linewidth=1.2, label="gave up: back to the start")
+    head, stats = run_heading(log, title)
+    ax.set_title(f"{head}: whale belief\n{stats}", fontsize=11)
+    ax.set_xlabel("step")
+    ax.set_ylabel("spread (cells)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
 
 
 def _draw_vehicle(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:

@@ -323,10 +323,17 @@ class Simulation:
             "returned_to_start": returned,
             "mean_follow_distance": round(float(np.mean(dists)), 4) if dists else None,
             "tracker": getattr(self.mission.spec.mission, "tracker", "thesis"),
+            "spread_limit": self._spread_limit(),
             "belief": self.belief,
             "planning_s": [round(t, 6) for t in getattr(w, "planning_s", [])],
             "whale_path": [list(self.truth.whale_cell(t) or ()) for t in range(self.log.steps + 1)],
         }
+
+    def _spread_limit(self) -> float | None:
+        m = self.mission.spec.mission
+        if getattr(m, "tracker", "thesis") != "belief":
+            return None
+        return float(m.belief.spread_limit)  # type: ignore[union-attr]
 
     def final_scene(self) -> SceneInfo:
         """The scene as it ended: currents and obstacles that appeared during the run too,

@@ -9,7 +9,9 @@ known to the vehicle). Each step, independently per particle:
     with probability turn_prob:  v <- s * u,  u a new horizontal course, uniform in angle,
                                  s ~ U(0, max_speed)                          (a turn)
     otherwise:                   v <- v + N(0, velocity_noise^2 I)            (a wobble)
-    |v| is clipped to max_speed, then p <- p + v.
+    |v| is clipped to max_speed, then p <- p + v; a particle that would leave the world
+    (the grid, known to the vehicle) is put back on its edge and turns along it at the same
+    speed, to either side (a whale turns at the edge of its world).
 
 Observation model: the camera's (auvplan.world.perception.Camera). A whale in the camera's
 view (range and field of view from the vehicle's cell and heading) is detected with
@@ -45,9 +47,10 @@ from auvplan.world.perception import Camera
 class WhaleMotionModel:
     """Parameters of the motion model of the module docstring (cells, steps)."""
 
-    turn_prob: float = 0.08
-    velocity_noise: float = 0.08
+    turn_prob: float = 0.03
+    velocity_noise: float = 0.03
     max_speed: float = 1.0
+    miss_trust: float = 1.0
 
 
 class WhaleBelief:
@@ -58,12 +61,14 @@ class WhaleBelief:
         n_particles: int,
         seed: int,
         motion: WhaleMotionModel | None = None,
+        bounds: tuple[float, float, float] | None = None,
         sigma: float = 0.6,
         jitter: float = 0.15,
     ) -> None:
         self.n = int(n_particles)
         self.rng = np.random.default_rng(seed)
         self.motion = motion or WhaleMotionModel()
+        self.hi = None if bounds is None else np.asarray(bounds, dtype=float) - 1.0
         self.sigma, self.jitter = sigma, jitter
         self.pos = np.zeros((self.n, 3))
         self.vel = np.zeros((self.n, 3))
@@ -89,12 +94,33 @@ class WhaleBelief:
             return
         m = self.motion
         turn = self.rng.random(self.n) < m.turn_prob
+        speed = np.linalg.norm(self.vel, axis=1)
         self.vel = self.vel + self.rng.normal(0.0, m.velocity_noise, (self.n, 3))
-        self.vel[turn] = self._courses(int(turn.sum()))
+        angle = self.rng.uniform(0.0, 2 * np.pi, int(turn.sum()))
+        self.vel[turn] = np.stack(
+            [speed[turn] * np.cos(angle), speed[turn] * np.sin(angle), np.zeros(len(angle))], 1
+        )
         speed = np.linalg.norm(self.vel, axis=1)
         too_fast = speed > m.max_speed
         self.vel[too_fast] *= (m.max_speed / speed[too_fast])[:, None]
         self.pos = self.pos + self.vel
+        self._reflect()
+
+    def _reflect(self) -> None:
+        """Keep particles in the world: one that crosses a wall is put back on it and turns
+        along it, keeping its speed (a horizontal wall-turn to either side at random)."""
+        if self.hi is None:
+            return
+        out = (self.pos < 0.0) | (self.pos > self.hi)
+        hit = out[:, :2].any(axis=1)
+        self.pos = np.clip(self.pos, 0.0, self.hi)
+        self.vel[out[:, 2], 2] = 0.0
+        if hit.any():
+            speed = np.linalg.norm(self.vel[hit, :2], axis=1)
+            side = np.where(self.rng.random(int(hit.sum())) < 0.5, -1.0, 1.0)
+            along_y = out[hit, 0]  # an x-wall: swim along y; a y-wall: along x
+            self.vel[hit, 0] = np.where(along_y, 0.0, side * speed)
+            self.vel[hit, 1] = np.where(along_y, side * speed, 0.0)
 
     def update(
         self, camera: Camera, cell: Cell, heading: int, detected: Cell | None
@@ -108,7 +134,7 @@ class WhaleBelief:
         view = camera.in_view_many(cell, heading, np.rint(self.pos).astype(np.int64))
         pd = camera.detection_prob
         if detected is None:
-            like = 1.0 - pd * view
+            like = 1.0 - self.motion.miss_trust * pd * view
         else:
             d2 = ((self.pos - np.asarray(detected, dtype=float)) ** 2).sum(axis=1)
             like = pd * view * np.exp(-d2 / (2 * self.sigma**2))
