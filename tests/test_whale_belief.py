@@ -149,3 +149,25 @@ def test_the_thesis_tracker_is_unchanged_by_the_belief() -> None:
     log = run_mission(load_mission("whale-p25"))
     assert log.whale is not None and log.whale["tracker"] == "thesis"
     assert log.whale["belief"] == [] and log.whale["track_lost_step"] is not None
+
+
+def test_the_whale_env_exposes_the_belief() -> None:
+    """observation='belief': the offset to the belief's mean and its spread, from the
+    camera's detections and non-detections only."""
+    import gymnasium as gym
+
+    import auvplan.gym  # noqa: F401  (registers the environments)
+
+    env = gym.make("auvplan/WhaleTracking-v0", mission="whale-p100", observation="belief")
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and obs[10] == 1.0  # nothing known yet
+    inner = env.unwrapped
+    seen_offsets = []
+    for _ in range(60):
+        obs, *_ = env.step(6)  # hover at the start, looking north
+        assert env.observation_space.contains(obs)
+        if inner.whale_seen:  # type: ignore[attr-defined]
+            W = inner.window  # type: ignore[attr-defined]
+            truth = np.clip(np.asarray(inner.offset, dtype=float), -W, W) / W  # type: ignore[attr-defined]
+            seen_offsets.append(np.abs(obs[7:10] - truth).max() * W)
+    assert seen_offsets and max(seen_offsets) < 1.0  # within a cell of the truth when seen

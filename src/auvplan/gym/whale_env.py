@@ -34,6 +34,13 @@ know where the whale is; ``info["whale_seen"]`` carries the flag.
 heading one-hot (4), the clipped offset over W in [-1, 1] (3), the camera's flag (1) and
 the battery's fraction (1).
 
+``observation="belief"``: ``Box(13,)`` float32: what the vehicle itself knows. The cell and
+heading as in ``"features"`` (7), then, from the world model's whale belief (a particle
+filter fed by the camera's detections and non-detections, ``mission.belief`` settings):
+vehicle - belief mean over W, clipped to [-1, 1] (3), the belief's spread over W, clipped to
+1 (1), the camera's flag (1) and the battery's fraction (1). Before the first sighting the
+offset is 0 and the spread 1.
+
 ## Rewards
 
 By the Chebyshev distance d of the clipped offset after the step, with [lo, hi] the
@@ -124,7 +131,7 @@ class WhaleTrackingEnv(MissionEnv):
     """``auvplan/WhaleTracking-v0``; the module docstring is its documentation."""
 
     env_name: ClassVar[str] = "WhaleTracking-v0"
-    observations: ClassVar[tuple[str, ...]] = ("discrete", "perceived", "features")
+    observations: ClassVar[tuple[str, ...]] = ("discrete", "perceived", "features", "belief")
 
     def __init__(
         self,
@@ -192,9 +199,14 @@ class WhaleTrackingEnv(MissionEnv):
             self.observation_space = spaces.Discrete(n)
         elif observation == "perceived":
             self.observation_space = spaces.Discrete(n + N_HEADINGS)
-        else:
+        elif observation == "features":
             low = np.zeros(12, dtype=np.float32)
             high = np.ones(12, dtype=np.float32)
+            low[7:10] = -1.0
+            self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        else:
+            low = np.zeros(13, dtype=np.float32)
+            high = np.ones(13, dtype=np.float32)
             low[7:10] = -1.0
             self.observation_space = spaces.Box(low, high, dtype=np.float32)
 
@@ -230,6 +242,10 @@ class WhaleTrackingEnv(MissionEnv):
         super().reset(seed=seed)
         start, heading = self._start_from(options)
         self._new_run(start, heading)
+        if self.observation_mode == "belief":
+            self.model.whale_belief = self.mission.new_whale_belief(
+                int(self.np_random.integers(2**31))
+            )
         self.vetoed = False
         fired = self._fire_events()
         self._perceive()
@@ -285,8 +301,8 @@ class WhaleTrackingEnv(MissionEnv):
         self.whale_seen = v.has("camera") and self.camera.perceive(
             v.cell, v.heading, self.whale_cell, self.np_random
         )
-        if self.whale_seen:
-            self.model.see_whale(self.whale_cell, self.t)
+        seen = self.whale_cell if self.whale_seen else None
+        self.model.observe_whale(self.camera, v.cell, v.heading, seen, self.t)
 
     def _terminated(self) -> bool:
         v = self.vehicle
@@ -300,8 +316,23 @@ class WhaleTrackingEnv(MissionEnv):
         if self.observation_mode == "perceived":
             return s if self.whale_seen else self.n_relative + v.heading
         W = self.window
+        if self.observation_mode == "belief":
+            return self._belief_obs(W)
         rel = np.clip(np.asarray(self.offset, dtype=np.float64), -W, W) / W
         extra = np.asarray([*rel, float(self.whale_seen), self._battery_fraction()])
+        return np.concatenate([self._position_features(), extra]).astype(np.float32)
+
+    def _belief_obs(self, W: int) -> Any:
+        """Position features, then vehicle - belief mean over W (clipped), the spread over W
+        (clipped to 1), the camera's flag and the battery's fraction; before the first
+        sighting the offset is 0 and the spread 1 (nothing known)."""
+        b = self.model.whale_belief
+        if b is None or not b.started:
+            rel, spread = np.zeros(3), 1.0
+        else:
+            rel = np.clip(np.asarray(self.vehicle.cell, dtype=float) - b.mean, -W, W) / W
+            spread = min(1.0, b.spread / W)
+        extra = np.asarray([*rel, spread, float(self.whale_seen), self._battery_fraction()])
         return np.concatenate([self._position_features(), extra]).astype(np.float32)
 
     def _info(self, energy: float, fired: list[str]) -> dict[str, Any]:

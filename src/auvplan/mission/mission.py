@@ -12,6 +12,7 @@ from pathlib import Path
 
 from auvplan.mission.primitives import Plan, Primitive
 from auvplan.mission.schema import (
+    BeliefTrackerSpec,
     CurrentSpec,
     MissionError,
     MissionFile,
@@ -106,14 +107,20 @@ class Mission:
             model.blocked.add_box(ob.lo, ob.hi)
         m = self.spec.mission
         if isinstance(m, WhaleMission) and m.tracker == "belief":
-            b = m.belief
-            model.whale_belief = WhaleBelief(
-                b.particles,
-                (self.spec.seed if seed is None else seed) + 104_729,
-                WhaleMotionModel(b.turn_prob, b.velocity_noise, 1.0, b.miss_trust),
-                bounds=self.spec.world.size,
-            )
+            model.whale_belief = self.new_whale_belief(seed)
         return model
+
+    def new_whale_belief(self, seed: int | None = None) -> WhaleBelief:
+        """An empty whale belief with the mission's `belief` settings (the defaults for a
+        pipeline mission), bounded by the world, seeded from `seed` (or the mission's)."""
+        m = self.spec.mission
+        b = m.belief if isinstance(m, WhaleMission) else BeliefTrackerSpec()
+        return WhaleBelief(
+            b.particles,
+            (self.spec.seed if seed is None else seed) + 104_729,
+            WhaleMotionModel(b.turn_prob, b.velocity_noise, 1.0, b.miss_trust),
+            bounds=self.spec.world.size,
+        )
 
     def new_vehicle(self) -> VehicleState:
         v = self.spec.vehicle

@@ -43,6 +43,7 @@ START = "#ffc107"
 END = "#8b0000"
 PIPELINE = "#1f77b4"
 CURRENT = "#2ca02c"
+BELIEF = "#8e44ad"
 WHALE = "#138d75"
 REPLAN = "#ff8c00"
 INFEASIBLE = "#c0392b"
@@ -356,6 +357,7 @@ def scene_figure(log: RunLog) -> Figure:
                 )
             )
     _scene_whale(fig, log)
+    _scene_belief(fig, log)
     _scene_vehicle(fig, log)
     _scene_markers(fig, log)
 
@@ -523,6 +525,42 @@ def _scene_whale(fig: Figure, log: RunLog) -> None:
                 hoverinfo="text",
             )
         )
+
+
+def _scene_belief(fig: Figure, log: RunLog) -> None:
+    """The belief tracker's logged particle samples and the belief's mean path."""
+    import plotly.graph_objects as go
+
+    trace = (log.whale or {}).get("belief") or []
+    if not trace:
+        return
+    cloud = [(b["step"], p) for b in trace for p in b.get("particles", [])]
+    if cloud:
+        fig.add_trace(
+            go.Scatter3d(
+                **_xyz([p for _, p in cloud]),
+                mode="markers",
+                marker={"size": 1.5, "color": BELIEF, "opacity": 0.35},
+                name="belief (particles)",
+                legendgroup="belief",
+                hovertext=[f"particle sampled at step {t}" for t, _ in cloud],
+                hoverinfo="text",
+            )
+        )
+    fig.add_trace(
+        go.Scatter3d(
+            **_xyz([b["mean"] for b in trace]),
+            mode="lines",
+            line={"color": BELIEF, "width": 2, "dash": "dot"},
+            name="belief mean",
+            legendgroup="belief",
+            hovertext=[
+                f"<b>belief</b>, step {b['step']}<br>spread {b['spread']:.2f} cells"
+                for b in trace
+            ],
+            hoverinfo="text",
+        )
+    )
 
 
 def _scene_vehicle(fig: Figure, log: RunLog) -> None:
@@ -1061,6 +1099,8 @@ def _legend_items(log: RunLog) -> list[tuple[str, str, str]]:
         items.append(("box-solid", OBSTACLE, "obstacle cells"))
     if _has_whale(log):
         items.append(("ring", WHALE, "whale path; filled where the camera perceived it"))
+    if (log.whale or {}).get("belief"):
+        items.append(("dot", BELIEF, "whale belief: sampled particles, and its mean (dotted)"))
     if scene is not None and scene.area is not None:
         items.append(("line", AREA, "the whale's mission area (a box)"))
     if count_replans(log):
