@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from auvplan import __version__
+from auvplan.campaign.cli import campaign_app
 from auvplan.errors import AuvplanError
 from auvplan.ros import cli as ros_cli
 
@@ -455,6 +456,7 @@ def schema() -> None:
 
 
 ros_cli.register(app)
+app.add_typer(campaign_app, name="campaign")
 
 
 # ---------------------------------------------------------------------- entry point

@@ -1,0 +1,530 @@
+"""Run many missions: the one implementation, on Ray or in this process.
+
+An engine maps runs (:class:`~auvplan.campaign.spec.RunSpec`) to results
+(:class:`~auvplan.campaign.runs.RunResult`), each made by
+:func:`~auvplan.campaign.runs.execute_run`, as they finish:
+
+* :class:`RayEngine`: Ray tasks, one CPU each. With no address it starts a local Ray on
+  this machine (`num_cpus` = workers, no dashboard, loopback only) and stops it at the
+  end; `address="auto"`, `"host:port"` or `"ray://host:port"` joins a running cluster.
+  Ray schedules; the engine only keeps a bounded number of runs in flight (two per worker
+  on a cluster of its own, one per worker when it shares a cluster) and applies the time
+  limit. A worker process serves many runs, so the numba kernels are loaded once per
+  worker (from numba's on-disk cache), not once per run; each worker is warmed up before
+  the first run.
+* :class:`InlineEngine`: one run after the other in this process (`auvplan demo`,
+  `auvplan campaign run --inline`).
+
+:func:`run_campaign` expands a spec, skips the keys already in the store, runs the rest on
+an engine and stores each result as it comes back.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
+
+from auvplan.campaign.runs import (
+    RunResult,
+    Simulate,
+    error_row,
+    execute_run,
+    timeout_message,
+    warm_up,
+)
+from auvplan.campaign.spec import CampaignError, LoadedCampaign, RunSpec, expand
+
+if TYPE_CHECKING:  # pragma: no cover
+    from pathlib import Path
+
+__all__ = [
+    "CampaignSummary",
+    "Engine",
+    "InlineEngine",
+    "Progress",
+    "RayEngine",
+    "execute",
+    "init_local_ray",
+    "run_campaign",
+]
+
+log = logging.getLogger(__name__)
+
+#: Extra seconds past the time limit before a worker that does not stop is killed.
+HARD_LIMIT_GRACE_S = 10.0
+
+#: Environment for Ray: no usage statistics, no log deduplication messages.
+RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0", "RAY_DEDUP_LOGS": "0"}
+
+#: With this set to 0 before Ray is imported, Ray keeps to the loopback interface: its
+#: node address is 127.0.0.1 and its servers listen there only (a one-machine cluster).
+RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+
+def is_loopback(address: str | None) -> bool:
+    """Whether a Ray address names this machine's loopback interface."""
+    if address is None:
+        return False
+    host = address.split("://", 1)[-1].rsplit(":", 1)[0].strip("[]")
+    return host in ("localhost", "::1") or host.startswith("127.")
+
+
+def ray_environment(address: str | None) -> None:
+    """Set the environment Ray reads when it is imported: no usage statistics; and, for a
+    local Ray (`address` None) or a cluster on the loopback, loopback addresses only."""
+    for k, v in RAY_ENV.items():
+        os.environ.setdefault(k, v)
+    if address is None or is_loopback(address):
+        os.environ.setdefault(RAY_LOOPBACK_ENV, "0")
+
+
+class Engine(Protocol):
+    """What runs a campaign's runs."""
+
+    name: str
+    workers: int
+    address: str | None
+    cluster: str | None
+
+    def start(self) -> None: ...
+
+    def map(
+        self,
+        runs: Sequence[RunSpec],
+        simulate: Simulate | None = None,
+        timeout_s: float | None = None,
+        store_log: bool = True,
+        keep_log: bool = False,
+    ) -> Iterator[RunResult]: ...
+
+    def stop(self) -> None: ...
+
+
+# ---------------------------------------------------------------------- in this process
+class InlineEngine:
+    """One run after the other, in this process (the time limit by SIGALRM)."""
+
+    name = "inline"
+    address: str | None = None
+    cluster: str | None = None
+
+    def __init__(self) -> None:
+        self.workers = 1
+
+    def start(self) -> None:
+        pass
+
+    def map(
+        self,
+        runs: Sequence[RunSpec],
+        simulate: Simulate | None = None,
+        timeout_s: float | None = None,
+        store_log: bool = True,
+        keep_log: bool = False,
+    ) -> Iterator[RunResult]:
+        for run in runs:
+            yield execute_run(run, simulate, timeout_s, store_log, keep_log)
+
+    def stop(self) -> None:
+        pass
+
+
+# ---------------------------------------------------------------------- Ray
+def _ray_run(
+    run: RunSpec,
+    simulate: Simulate | None,
+    timeout_s: float | None,
+    store_log: bool,
+    keep_log: bool,
+) -> RunResult:
+    """The Ray task: one run in a worker process."""
+    return execute_run(run, simulate, timeout_s, store_log, keep_log)
+
+
+def _ray_warm_up() -> tuple[str, int, float]:
+    """The Ray task that loads the simulator and its kernels into a worker."""
+    import socket
+
+    return socket.gethostname(), os.getpid(), warm_up()
+
+
+@dataclass
+class _Pending:
+    run: RunSpec
+    submitted: float
+
+
+def init_local_ray(workers: int, temp_dir: str | None = None) -> None:
+    """Start a local Ray in this process: `workers` CPUs, no dashboard, loopback only,
+    a small object store, worker output not copied to this terminal."""
+    ray_environment(None)
+    import ray
+
+    kwargs: dict[str, Any] = {
+        "num_cpus": workers,
+        "include_dashboard": False,
+        "log_to_driver": False,
+        "logging_level": logging.WARNING,
+        "namespace": "auvplan-campaign",
+        "object_store_memory": 256 * 1024 * 1024,
+    }
+    if temp_dir:
+        kwargs["_temp_dir"] = temp_dir
+    try:
+        ray.init(**kwargs)
+    except Exception as exc:  # Ray's own errors are of many types
+        raise CampaignError(f"cannot start a local Ray ({type(exc).__name__}: {exc})") from None
+
+
+class RayEngine:
+    """Ray tasks: a local Ray started here (address None) or a running cluster.
+
+    `workers`: runs at a time (a local Ray gets that many CPUs; default: this machine's
+    cores, or the cluster's CPUs); `hard_grace_s`: how long past twice the time limit a run
+    may go before its worker is killed (the time limit itself is enforced in the worker)."""
+
+    name = "ray"
+
+    def __init__(
+        self,
+        address: str | None = None,
+        workers: int | None = None,
+        temp_dir: str | None = None,
+        warm: bool = True,
+        hard_grace_s: float = HARD_LIMIT_GRACE_S,
+    ) -> None:
+        if workers is not None and workers < 1:
+            raise CampaignError(f"--workers: must be >= 1 (got {workers})")
+        self.address = address
+        self.requested = workers
+        self.workers = workers or (os.cpu_count() or 1)
+        self.temp_dir = temp_dir
+        self.warm = warm
+        self.hard_grace_s = hard_grace_s
+        self.cluster: str | None = None
+        self.ray_version: str | None = None
+        self.warm_up_s: list[float] = []
+        self._owns_ray = False
+        self._started = False
+
+    # ------------------------------------------------------------------ life
+    def start(self) -> None:
+        if self._started:
+            return
+        ray_environment(self.address)
+        import ray
+
+        self.ray_version = ray.__version__
+        if ray.is_initialized():  # a session this process already has (tests, notebooks)
+            self._owns_ray = False
+        elif self.address is None:
+            init_local_ray(self.workers, self.temp_dir)
+            self._owns_ray = True
+        else:
+            try:
+                ray.init(
+                    address=self.address,
+                    log_to_driver=False,
+                    logging_level=logging.WARNING,
+                    namespace="auvplan-campaign",
+                )
+            except Exception as exc:
+                raise CampaignError(
+                    f"--address: cannot connect to Ray at {self.address!r} ({exc})"
+                ) from None
+            self._owns_ray = True
+        self._started = True
+        try:
+            self.cluster = str(ray.get_runtime_context().gcs_address)
+        except Exception:  # Ray Client has no GCS address in its context
+            self.cluster = self.address
+        cpus = int(ray.cluster_resources().get("CPU", 0) or 0)
+        if self.requested is None:
+            self.workers = max(1, cpus)
+        elif cpus and self.requested > cpus:
+            log.warning("--workers %d: the cluster has %d CPUs", self.requested, cpus)
+        # Ray caps the runs executing at its CPUs; one queued run per worker hides the
+        # round trip. On a shared cluster with more CPUs than --workers, no queue: the
+        # runs in flight are what --workers allows.
+        cap = cpus if cpus else self.workers
+        self._in_flight = 2 * self.workers if cap <= self.workers else self.workers
+        self._task = ray.remote(_ray_run).options(num_cpus=1, max_retries=1)
+        if self.warm:
+            self._warm_up(ray)
+
+    def _warm_up(self, ray: Any) -> None:
+        task = ray.remote(_ray_warm_up).options(num_cpus=1, max_retries=1)
+        refs = [task.remote() for _ in range(self.workers)]
+        try:
+            done = ray.get(refs, timeout=300)
+        except Exception as exc:
+            raise CampaignError(
+                f"the Ray workers could not load auvplan ({type(exc).__name__}: {exc}); is "
+                "auvplan installed in the Python environment of every node?"
+            ) from None
+        self.warm_up_s = [float(d[2]) for d in done]
+
+    def stop(self) -> None:
+        if not self._started:
+            return
+        self._started = False
+        if self._owns_ray:
+            import ray
+
+            ray.shutdown()
+
+    # ------------------------------------------------------------------ runs
+    def map(
+        self,
+        runs: Sequence[RunSpec],
+        simulate: Simulate | None = None,
+        timeout_s: float | None = None,
+        store_log: bool = True,
+        keep_log: bool = False,
+    ) -> Iterator[RunResult]:
+        import ray
+        from ray.exceptions import GetTimeoutError, RayTaskError, TaskCancelledError
+
+        if not self._started:
+            self.start()
+        queue = deque(runs)
+        pending: dict[Any, _Pending] = {}
+        # a run queued behind another may wait up to one time limit before it starts
+        hard = None if timeout_s is None else 2.0 * timeout_s + self.hard_grace_s
+        try:
+            while queue or pending:
+                while queue and len(pending) < self._in_flight:
+                    run = queue.popleft()
+                    ref = self._task.remote(run, simulate, timeout_s, store_log, keep_log)
+                    pending[ref] = _Pending(run, time.monotonic())
+                wait = 1.0
+                if hard is not None:
+                    first = min(p.submitted for p in pending.values())
+                    wait = max(0.0, min(wait, first + hard - time.monotonic()))
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=wait)
+                if ready:
+                    rest = [r for r in pending if r not in ready]
+                    more, _ = ray.wait(rest, num_returns=len(rest), timeout=0) if rest else ([], [])
+                    ready = ready + more
+                for ref in ready:
+                    p = pending.pop(ref)
+                    try:
+                        result = ray.get(ref, timeout=60)
+                    except TaskCancelledError:
+                        assert timeout_s is not None
+                        result = RunResult(error_row(p.run, timeout_message(timeout_s, True)))
+                    except RayTaskError as exc:
+                        result = RunResult(error_row(p.run, _short(exc), str(exc)))
+                    except GetTimeoutError:
+                        result = RunResult(error_row(p.run, "the run's result could not be read"))
+                    except Exception as exc:
+                        result = self._lost(p.run, exc)
+                    yield result
+                if hard is not None:
+                    now = time.monotonic()
+                    for ref, p in list(pending.items()):
+                        if now - p.submitted > hard:
+                            ray.cancel(ref, force=True)
+                            del pending[ref]
+                            yield RunResult(error_row(p.run, timeout_message(timeout_s or 0, True)))
+        finally:
+            for ref in pending:
+                try:
+                    ray.cancel(ref, force=True)
+                except Exception:  # the cluster may be gone already
+                    pass
+
+    def _lost(self, run: RunSpec, exc: Exception) -> RunResult:
+        """A run whose worker died (twice: Ray retries once) is stored with the error;
+        losing the cluster itself ends the campaign, storing nothing for the run."""
+        from ray.exceptions import (
+            NodeDiedError,
+            ObjectLostError,
+            OutOfMemoryError,
+            WorkerCrashedError,
+        )
+
+        if isinstance(exc, WorkerCrashedError | OutOfMemoryError | NodeDiedError):
+            return RunResult(error_row(run, f"worker died: {_short(exc)}"))
+        if isinstance(exc, ObjectLostError):
+            return RunResult(error_row(run, f"result lost: {_short(exc)}"))
+        raise CampaignError(
+            f"the Ray cluster failed ({type(exc).__name__}: {_short(exc)}); the runs stored "
+            "so far are kept: run the same command again to resume"
+        ) from exc
+
+
+def _short(exc: BaseException) -> str:
+    """The first line of an exception's message, with its type."""
+    cause = getattr(exc, "cause", None)
+    if isinstance(cause, BaseException):
+        exc = cause
+    text = str(exc).strip().splitlines()
+    first = text[0] if text else ""
+    return f"{type(exc).__name__}: {first}"[:500]
+
+
+# ---------------------------------------------------------------------- many runs
+def execute(
+    runs: Sequence[RunSpec],
+    engine: Engine | None = None,
+    simulate: Simulate | None = None,
+    timeout_s: float | None = None,
+    store_log: bool = False,
+    keep_log: bool = True,
+) -> Iterator[RunResult]:
+    """Run `runs` on `engine` (default: in this process), yielding each result as it
+    finishes (in this process: in order). The engine is started and stopped here."""
+    eng = engine or InlineEngine()
+    eng.start()
+    try:
+        yield from eng.map(runs, simulate, timeout_s, store_log, keep_log)
+    finally:
+        eng.stop()
+
+
+class Progress(Protocol):
+    """What run_campaign reports to (the CLI's progress bar)."""
+
+    def start(self, total: int, skipped: int, planned: int) -> None: ...
+
+    def advance(self, result: RunResult) -> None: ...
+
+
+@dataclass
+class CampaignSummary:
+    """What one `run_campaign` call did."""
+
+    name: str
+    store: str
+    campaign_id: int | None
+    engine: str
+    address: str | None
+    cluster: str | None
+    workers: int
+    planned: int
+    skipped: int
+    done: int = 0
+    failed: int = 0
+    failed_stored: int = 0
+    wall_s: float = 0.0
+    status: str = "finished"
+    warm_up_s: list[float] = field(default_factory=list)
+
+    @property
+    def runs_per_s(self) -> float | None:
+        return self.done / self.wall_s if self.wall_s > 0 and self.done else None
+
+    def to_dict(self) -> dict[str, Any]:
+        from dataclasses import asdict
+
+        out = asdict(self)
+        out["runs_per_s"] = self.runs_per_s
+        return out
+
+
+def run_campaign(
+    loaded: LoadedCampaign,
+    store: str | Path,
+    engine: Engine,
+    timeout_s: float | None = None,
+    store_logs: bool = True,
+    retry_failed: bool = False,
+    progress: Progress | None = None,
+    simulate: Simulate | None = None,
+) -> CampaignSummary:
+    """Run the campaign into `store`: every run of the spec whose key is not stored yet.
+
+    Each result is stored as it comes back (one transaction, row and log together), so
+    stopping the driver at any moment loses at most the runs in flight; running the same
+    call again resumes. `timeout_s` (else the spec's `timeout_s`) limits each run;
+    `retry_failed` runs again the stored runs that have an error."""
+    from auvplan import __version__
+    from auvplan.campaign.store import Store
+
+    spec = loaded.spec
+    assert spec.name is not None
+    runs = expand(spec, loaded.base_dir, loaded.source)
+    limit = timeout_s if timeout_s is not None else spec.timeout_s
+    db = Store(store, write=True)
+    try:
+        planned = {r.key for r in runs}
+        if retry_failed:
+            db.delete(db.failed_keys() & planned)
+        stored = db.keys()
+        todo = [r for r in runs if r.key not in stored]
+        summary = CampaignSummary(
+            name=spec.name,
+            store=str(store),
+            campaign_id=None,
+            engine=engine.name,
+            address=engine.address,
+            cluster=None,
+            workers=engine.workers,
+            planned=len(runs),
+            skipped=len(runs) - len(todo),
+        )
+        if todo:
+            engine.start()
+        summary.cluster, summary.workers = engine.cluster, engine.workers
+        summary.warm_up_s = list(getattr(engine, "warm_up_s", []))
+        cid = db.begin_campaign(
+            name=spec.name,
+            spec_hash=loaded.hash,
+            spec=_spec_json(loaded),
+            spec_text=loaded.text,
+            spec_path=loaded.source,
+            engine=engine.name,
+            address=engine.address,
+            cluster=engine.cluster,
+            workers=engine.workers,
+            timeout_s=limit,
+            store_logs=int(store_logs),
+            auvplan_version=__version__,
+            ray_version=getattr(engine, "ray_version", None),
+            runs_planned=len(runs),
+            runs_skipped=summary.skipped,
+        )
+        summary.campaign_id = cid
+        if progress is not None:
+            progress.start(len(todo), summary.skipped, len(runs))
+        t0 = time.perf_counter()
+        summary.status = "interrupted"
+        try:
+            results = engine.map(todo, simulate, limit, store_logs, False) if todo else iter(())
+            for result in results:
+                db.add([result], cid)
+                summary.done += 1
+                summary.failed += int(result.failed)
+                if progress is not None:
+                    progress.advance(result)
+            summary.status = "finished"
+        except CampaignError:
+            summary.status = "failed"
+            raise
+        finally:
+            summary.wall_s = time.perf_counter() - t0
+            summary.failed_stored = len(db.failed_keys() & planned)
+            try:
+                db.end_campaign(
+                    cid,
+                    status=summary.status,
+                    runs_done=summary.done,
+                    runs_failed=summary.failed,
+                )
+            finally:
+                engine.stop()
+    finally:
+        db.close()
+    return summary
+
+
+def _spec_json(loaded: LoadedCampaign) -> str:
+    from auvplan.report import json_text
+
+    return json_text(loaded.spec.model_dump(mode="json", by_alias=True))
