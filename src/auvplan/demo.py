@@ -7,20 +7,28 @@ runs the whale
 scenarios over several seeds for per-level statistics, and writes summary.json and
 summary.md. What the thesis leads one to expect of each run is in :data:`EXPECTED`, and only
 there.
+
+The runs go through the campaign machinery (:mod:`auvplan.campaign`), the one implementation
+of "run many missions": each run is a :class:`~auvplan.campaign.spec.RunSpec`, executed by
+:func:`auvplan.campaign.engine.execute` in this process (`jobs` 1) or on a local Ray
+(`jobs` > 1), and mapped to the same row a campaign stores; the whale-over-seeds statistics
+are computed from those rows (:func:`auvplan.campaign.stats.whale_statistics`).
 """
 
 from __future__ import annotations
 
 import os
 import re
-from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from auvplan.errors import AuvplanError
 from auvplan.sim.log import RunLog
+
+if TYPE_CHECKING:  # pragma: no cover
+    from auvplan.campaign.spec import RunSpec
 
 __all__ = [
     "EXPECTED",
@@ -150,10 +158,16 @@ class DemoResult:
 
 # ---------------------------------------------------------------------- running
 def _run_one(scenario: str, replan: bool | None, seed: int | None) -> RunLog:
-    from auvplan.mission.mission import load_mission
-    from auvplan.sim.runner import run_mission
+    """One demo run: the campaign's simulation of a bundled scenario."""
+    from auvplan.campaign.runs import simulate_run
+    from auvplan.campaign.spec import make_run
 
-    return run_mission(load_mission(scenario), replan=replan, seed=seed)
+    return simulate_run(make_run(scenario, seed=seed, replan=replan))
+
+
+def _simulate(run: RunSpec) -> RunLog:
+    """The campaign engine's hook: a demo run is `_run_one` of its scenario."""
+    return _run_one(run.mission, run.replan, run.seed)
 
 
 def _scenario_seed(scenario: str) -> int:
@@ -207,12 +221,8 @@ def run_demo(
     `jobs`: worker processes (1: run here, in order). `on_run(label)` is called after each
     mission run, for a progress bar.
     """
-    from auvplan.report.summary import (
-        ScenarioResult,
-        whale_statistics,
-        write_summary_json,
-        write_summary_md,
-    )
+    from auvplan.campaign.stats import whale_statistics
+    from auvplan.report.summary import ScenarioResult, write_summary_json, write_summary_md
 
     if seeds < 0:
         raise AuvplanError(f"--seeds: must be >= 0 (got {seeds})")
@@ -221,11 +231,17 @@ def run_demo(
     target = Path(out)
     _check_out(target)
 
-    tasks: list[tuple[str, str, bool | None, int | None]] = [
-        (e.key, e.scenario, e.replan, None) for e in EXPERIMENTS
+    from auvplan.campaign.spec import make_run
+
+    runs = [
+        make_run(e.scenario, _scenario_seed(e.scenario), e.replan, "demo", e.key)
+        for e in EXPERIMENTS
     ]
-    tasks += [(f"{name} seed {seed}", name, None, seed) for name, seed in _seed_jobs(seeds)]
-    logs = _run_all(tasks, jobs, on_run)
+    runs += [
+        make_run(name, seed, None, "demo", f"{name} seed {seed}")
+        for name, seed in _seed_jobs(seeds)
+    ]
+    logs, rows = _run_all(runs, jobs, on_run)
 
     figure_of = {keys[0]: name for name, keys, _ in FIGURES if len(keys) == 1}
     for name, keys, _ in FIGURES:
@@ -245,10 +261,10 @@ def run_demo(
     stats: list[dict[str, Any]] = []
     if seeds >= 1:
         for name in WHALE_SCENARIOS:
-            runs = [logs[name]] + [
-                logs[label] for label, sc, _, s in tasks if sc == name and s is not None
+            members = [rows[name]] + [
+                rows[r.label] for r in runs[len(EXPERIMENTS) :] if r.mission == name
             ]
-            stats.append(whale_statistics(name, runs))
+            stats.append(whale_statistics(name, members))
 
     demo = DemoResult(target, results, stats)
     demo.files += _write_figures(target, logs)
@@ -259,34 +275,32 @@ def run_demo(
 
 
 def _run_all(
-    tasks: Sequence[tuple[str, str, bool | None, int | None]],
-    jobs: int,
-    on_run: Callable[[str], None] | None,
-) -> dict[str, RunLog]:
+    runs: list[RunSpec], jobs: int, on_run: Callable[[str], None] | None
+) -> tuple[dict[str, RunLog], dict[str, dict[str, Any]]]:
+    """Every run through the campaign engine (in this process, or on a local Ray of `jobs`
+    workers): the run logs and the campaign rows, by label. A run that raised ends the
+    demo with its error."""
+    from auvplan.campaign.engine import Engine, InlineEngine, RayEngine, execute
+
+    engine: Engine = (
+        InlineEngine() if jobs == 1 else RayEngine(workers=min(jobs, os.cpu_count() or 1))
+    )
     logs: dict[str, RunLog] = {}
-    if jobs == 1:
-        for label, scenario, replan, seed in tasks:
-            logs[label] = _run_one(scenario, replan, seed)
-            if on_run is not None:
-                on_run(label)
-        return logs
-    # tasks go in the order given: the slow pipeline runs start first
-    with ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or 1)) as pool:
-        futures: dict[Future[RunLog], str] = {
-            pool.submit(_run_one, scenario, replan, seed): label
-            for label, scenario, replan, seed in tasks
-        }
-        try:
-            for fut in as_completed(futures):
-                label = futures[fut]
-                logs[label] = fut.result()
-                if on_run is not None:
-                    on_run(label)
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
-    return logs
+    rows: dict[str, dict[str, Any]] = {}
+    by_key = {r.key: r.label for r in runs}
+    # the runs go in the order given: the slow pipeline runs start first
+    for result in execute(runs, engine, simulate=_simulate, store_log=False, keep_log=True):
+        label = by_key[result.key]
+        if result.failed or result.log is None:
+            raise RuntimeError(
+                f"demo run {label!r} failed: {result.row.get('error')}\n"
+                f"{result.row.get('traceback') or ''}"
+            )
+        logs[label] = result.log
+        rows[label] = result.row
+        if on_run is not None:
+            on_run(label)
+    return logs, rows
 
 
 def _write_figures(out: Path, logs: dict[str, RunLog]) -> list[Path]:
