@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Create (or reuse) the project's virtual environment in .venv and install auvplan into it
-# with the development extras. Safe to run again: it only installs what is missing.
+# with the development and the viz extras (Foxglove MCAP and live server, ROS bags). Safe to
+# run again: it only installs what is missing.
 #
 # On Debian the venv is made from Debian's Python (/usr/bin/python3) with
 # --system-site-packages, so it also sees Debian's ROS 1 packages (rospy lives there):
@@ -23,4 +24,4 @@ if [[ ! -x .venv/bin/python ]]; then
   "$PYTHON" -m venv --system-site-packages .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[dev]'
+.venv/bin/python -m pip install --quiet -e '.[dev,viz]'
