@@ -159,30 +159,89 @@ def run(
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")
     ] = False,
+    mcap: Annotated[
+        Path | None,
+        typer.Option("--mcap", metavar="FILE", help="Write the run as an MCAP file for Foxglove."),
+    ] = None,
+    live: Annotated[
+        bool,
+        typer.Option(
+            "--live", help="Serve the run to Foxglove on ws://127.0.0.1:PORT until Ctrl-C."
+        ),
+    ] = False,
+    port: Annotated[
+        int | None,
+        typer.Option(
+            "--port", min=0, max=65535, help="--live: the port (default 8765; 0: a free one)."
+        ),
+    ] = None,
+    realtime: Annotated[
+        float | None,
+        typer.Option(
+            "--realtime",
+            metavar="FACTOR",
+            help="--live: publish at FACTOR times real time (default: full speed).",
+        ),
+    ] = None,
+    rosbag2: Annotated[
+        Path | None,
+        typer.Option("--rosbag2", metavar="DIR", help="Write the run as a ROS 2 bag (MCAP)."),
+    ] = None,
+    rosbag1: Annotated[
+        Path | None,
+        typer.Option("--rosbag1", metavar="FILE", help="Write the run as a ROS 1 bag."),
+    ] = None,
 ) -> None:
     """Run one mission and report how it went.
 
     Exit code: 0 completed, 1 aborted or failed, 2 user error.
     """
-    with _user_errors():
-        from auvplan.mission.mission import load_mission
+    server = None
+    try:
+        with _user_errors():
+            from auvplan.mission.mission import load_mission
 
-        if out is not None:
-            _prepare_out(out)
-        if html_file is not None:
-            _check_html_target(html_file)
-        spec = load_mission(mission)
-        from auvplan.sim.runner import run_mission
+            if out is not None:
+                _prepare_out(out)
+            if html_file is not None:
+                _check_html_target(html_file)
+            outputs = _check_exports(mcap, rosbag2, rosbag1, live, port, realtime)
+            spec = load_mission(mission)
+            from auvplan.sim.runner import run_mission
 
-        with _run_progress(spec, quiet=quiet, json_output=json_output) as learning:
-            replan = False if no_replan else None
-            log = run_mission(spec, replan=replan, seed=seed, learning_progress=learning)
-        data = log.to_dict()
-        written: list[Path] = []
-        if out is not None:
-            written = _write_run(log, data, out)
-        if html_file is not None:
-            written.append(_write_html(log, html_file))
+            if live:
+                from auvplan.export.live import LiveServer
+
+                server = LiveServer(8765 if port is None else port).start()
+                if not quiet:
+                    _live_notice(f"serving the run on {server.url} (Foxglove: Open connection)")
+            with _run_progress(spec, quiet=quiet, json_output=json_output) as learning:
+                replan = False if no_replan else None
+                log = run_mission(spec, replan=replan, seed=seed, learning_progress=learning)
+            data = log.to_dict()
+            written: list[Path] = []
+            if out is not None:
+                written = _write_run(log, data, out)
+            if html_file is not None:
+                written.append(_write_html(log, html_file))
+            timeline = None
+            if outputs.wanted() or server is not None:
+                from auvplan.export.scene import SceneParams, build_timeline
+
+                timeline = build_timeline(log, SceneParams.from_mission(spec))
+                written += outputs.write(log, timeline.params, timeline)
+        _report_run(log, data, written, json_output, quiet)
+        if server is not None and timeline is not None:
+            _serve_live(server, timeline, realtime, quiet)
+    finally:
+        if server is not None:
+            server.stop()
+    raise typer.Exit(EXIT_OK if log.outcome == "completed" else EXIT_MISSION)
+
+
+def _report_run(
+    log: RunLog, data: dict[str, Any], written: list[Path], json_output: bool, quiet: bool
+) -> None:
     if json_output:
         from auvplan.report import json_text
 
@@ -193,7 +252,57 @@ def run(
                 sys.stderr.write(f"wrote {p}\n")
     elif not quiet:
         _print_run(_console(), log, written)
-    raise typer.Exit(EXIT_OK if log.outcome == "completed" else EXIT_MISSION)
+
+
+def _check_exports(
+    mcap: Path | None,
+    rosbag2: Path | None,
+    rosbag1: Path | None,
+    live: bool,
+    port: int | None,
+    realtime: float | None,
+) -> Any:
+    """The export options of `run`, checked before the run (docs/cli.md)."""
+    from auvplan.export.outputs import Outputs, require
+
+    if not live and port is not None:
+        raise AuvplanError("--port: only with --live")
+    if not live and realtime is not None:
+        raise AuvplanError("--realtime: only with --live")
+    if realtime is not None and not (0 < realtime < float("inf")):
+        raise AuvplanError(f"--realtime: must be a factor > 0 (got {realtime})")
+    if live:
+        require("--live")
+    outputs = Outputs(mcap, rosbag2, rosbag1)
+    outputs.check()
+    return outputs
+
+
+def _live_notice(text: str) -> None:
+    sys.stderr.write(f"auvplan: {text}\n")
+    sys.stderr.flush()
+
+
+def _serve_live(server: Any, timeline: Any, realtime: float | None, quiet: bool) -> None:
+    """Publish the run (paced by `realtime`), then keep serving until Ctrl-C (or SIGTERM)."""
+    import signal
+
+    def _terminate(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        server.publish(timeline, realtime=realtime)
+        if not quiet:
+            _live_notice(f"the run is published on {server.url}; Ctrl-C stops the server")
+        server.hold()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    server.stop()
+    if not quiet:
+        _live_notice("live server stopped")
 
 
 def _write_run(log: RunLog, data: dict[str, Any], out: Path) -> list[Path]:
@@ -347,6 +456,9 @@ def demo(
     jobs: Annotated[
         int, typer.Option("--jobs", "-j", min=1, help="Worker processes for the runs.")
     ] = 1,
+    mcap: Annotated[
+        bool, typer.Option("--mcap", help="Also write <run>.mcap (Foxglove) for each run.")
+    ] = False,
 ) -> None:
     """Run the thesis experiments (chapter 5): figures 5.1-5.5, one interactive HTML report
     per run, summary.json, summary.md.
@@ -357,6 +469,10 @@ def demo(
 
     show = not quiet and sys.stdout.isatty()
     with _user_errors():
+        if mcap:
+            from auvplan.export.outputs import require
+
+            require("--mcap")
         if show:
             from rich.progress import (
                 BarColumn,
@@ -380,9 +496,9 @@ def demo(
                 def advance(label: str) -> None:
                     progress.update(task, advance=1, description=label)
 
-                result = run_demo(out, seeds=seeds, jobs=jobs, on_run=advance)
+                result = run_demo(out, seeds=seeds, jobs=jobs, on_run=advance, mcap=mcap)
         else:
-            result = run_demo(out, seeds=seeds, jobs=jobs)
+            result = run_demo(out, seeds=seeds, jobs=jobs, mcap=mcap)
     if not quiet:
         _print_demo(_console(), result)
     typer.echo(str(result.summary_md))
@@ -453,6 +569,95 @@ def schema() -> None:
     from auvplan.mission.schema import MissionFile
 
     typer.echo(json.dumps(MissionFile.model_json_schema(), indent=2, allow_nan=False))
+
+
+# ---------------------------------------------------------------------- export, layout
+@app.command("export")
+def export_log(
+    log_file: Annotated[
+        str,
+        typer.Argument(
+            metavar="LOG.json",
+            help="A saved run log (auvplan run --json, or --out DIR's JSON); - reads stdin.",
+            show_default=False,
+        ),
+    ],
+    mcap: Annotated[
+        Path | None,
+        typer.Option("--mcap", metavar="FILE", help="Write the run as an MCAP file for Foxglove."),
+    ] = None,
+    rosbag2: Annotated[
+        Path | None,
+        typer.Option("--rosbag2", metavar="DIR", help="Write the run as a ROS 2 bag (MCAP)."),
+    ] = None,
+    rosbag1: Annotated[
+        Path | None,
+        typer.Option("--rosbag1", metavar="FILE", help="Write the run as a ROS 1 bag."),
+    ] = None,
+    mission: Annotated[
+        str | None,
+        typer.Option(
+            "--mission",
+            metavar="SCENARIO_OR_FILE",
+            help="The run's mission, for step length, cell size and camera (default: the "
+            "bundled scenario of the log's name).",
+        ),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")] = False,
+) -> None:
+    """Convert a saved JSON run log to MCAP (Foxglove) or ROS 2 / ROS 1 bags.
+
+    Exit code: 0 written, 2 user error.
+    """
+    with _user_errors():
+        from auvplan.export.outputs import Outputs, scene_params
+
+        outputs = Outputs(mcap, rosbag2, rosbag1)
+        if not outputs.wanted():
+            raise AuvplanError("export: give at least one of --mcap, --rosbag2, --rosbag1")
+        outputs.check()
+        log = _read_log(log_file)
+        spec = None
+        if mission is not None:
+            from auvplan.mission.mission import load_mission
+
+            spec = load_mission(mission)
+        params, note = scene_params(log, spec)
+        if note and not quiet:
+            _live_notice(note)
+        written = outputs.write(log, params)
+    if not quiet:
+        for p in written:
+            typer.echo(f"wrote {p}")
+
+
+def _read_log(name: str) -> RunLog:
+    from auvplan.sim.log import RunLog
+
+    where = "stdin" if name == "-" else name
+    try:
+        text = sys.stdin.read() if name == "-" else Path(name).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise AuvplanError(f"{where}: cannot read the run log ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise AuvplanError(f"{where}: not a run log (not UTF-8 text)") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise AuvplanError(f"{where}: not a run log (invalid JSON: {exc})") from None
+    try:
+        return RunLog.from_dict(data)
+    except AuvplanError as exc:
+        raise AuvplanError(f"{where}: {exc}") from None
+
+
+@app.command()
+def layout() -> None:
+    """Print the Foxglove layout for auvplan's runs: `auvplan layout > auvplan.json`."""
+    from auvplan.export.layout import layout_text
+
+    sys.stdout.write(layout_text())
+    sys.stdout.flush()
 
 
 ros_cli.register(app)
