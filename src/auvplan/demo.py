@@ -214,12 +214,14 @@ def run_demo(
     seeds: int = DEFAULT_SEEDS,
     jobs: int = 1,
     on_run: Callable[[str], None] | None = None,
+    mcap: bool = False,
 ) -> DemoResult:
     """Run every experiment, write the figures and summaries into `out`.
 
     `seeds`: runs per whale scenario for the statistics (0 or 1: none beyond the main run).
     `jobs`: worker processes (1: run here, in order). `on_run(label)` is called after each
-    mission run, for a progress bar.
+    mission run, for a progress bar. `mcap`: also one Foxglove MCAP file per experiment,
+    ``<key>.mcap`` beside its HTML report (auvplan.export).
     """
     from auvplan.campaign.stats import whale_statistics
     from auvplan.report.summary import ScenarioResult, write_summary_json, write_summary_md
@@ -269,6 +271,12 @@ def run_demo(
     demo = DemoResult(target, results, stats)
     demo.files += _write_figures(target, logs)
     demo.files += _write_reports(target, logs)
+    if mcap:
+        from auvplan.export.mcap import write_run_mcap
+
+        for e in EXPERIMENTS:
+            name = report_name(e.key).removesuffix(".html") + ".mcap"
+            demo.files.append(write_run_mcap(logs[e.key], target / name, mission=e.scenario))
     demo.files.append(write_summary_json(results, target / "summary.json", stats))
     demo.files.append(write_summary_md(results, target / "summary.md", stats))
     return demo
