@@ -317,11 +317,11 @@ def test_thesis_figure_3_4_short_horizon_goes_through_the_trap(horizon: int) -> 
     assert _rollout(mdp, res.policy, start)[:3] == [UP, UP, RIGHT]
 
 
-def test_thesis_grid_undiscounted_is_refused_by_vi_but_evaluated_exactly() -> None:
+def test_thesis_grid_undiscounted_is_solved_as_a_shortest_path_problem() -> None:
     mdp, start = _thesis_grid()
-    with pytest.raises(MDPError, match="gamma < 1"):
-        value_iteration(mdp)
-    # with gamma = 1 and a proper policy the exact evaluation still works
+    # gamma = 1 with a terminal goal: value iteration solves it as an SSP (tests/test_ssp.py)
+    assert value_iteration(mdp).V[start] == pytest.approx(4.0)
+    # with gamma = 1 and a proper policy the exact evaluation works too
     res = finite_horizon(mdp, 10)
     V = policy_evaluation(mdp, res.policy[0])
     assert V[start] == pytest.approx(4.0)
@@ -430,13 +430,19 @@ def test_value_iteration_keeps_warm_start_behaviour() -> None:
         lambda m: value_iteration(m, variant="gauss-seidel"),
         lambda m: policy_iteration(m),
         lambda m: policy_iteration(m, evaluation="modified"),
-        lambda m: prioritized_sweeping(m),
     ],
 )
-def test_discounted_planners_refuse_gamma_one(call: Any) -> None:
+def test_planners_refuse_gamma_one_without_terminal_states(call: Any) -> None:
+    # gamma = 1 with terminal states is a shortest path problem (tests/test_ssp.py)
+    mdp = random_mdp(51, 6, 2, 2, gamma=1.0)
+    with pytest.raises(MDPError, match=r"gamma < 1 or terminal states.*got gamma = 1\.0"):
+        call(mdp)
+
+
+def test_prioritized_sweeping_refuses_gamma_one() -> None:
     mdp = random_mdp(51, 6, 2, 2, gamma=1.0, n_terminal=1)
     with pytest.raises(MDPError, match=r"gamma < 1\), got gamma = 1\.0"):
-        call(mdp)
+        prioritized_sweeping(mdp)
 
 
 # untyped aliases: these calls pass wrong types on purpose

@@ -16,6 +16,7 @@ from auvplan.mdp.planners import (
     policy_evaluation,
     policy_iteration,
     prioritized_sweeping,
+    proper_policy,
     relative_value_iteration,
     value_iteration,
 )
@@ -34,6 +35,7 @@ __all__ += [
     "policy_evaluation",
     "policy_iteration",
     "prioritized_sweeping",
+    "proper_policy",
     "relative_value_iteration",
     "value_iteration",
 ]

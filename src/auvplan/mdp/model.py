@@ -69,6 +69,12 @@ class TabularMDP:
     terminal : bool array (S,) or None
         Absorbing, zero-reward states.
     action_names : optional sequence of A names, used in plans and reports.
+    action_mask : bool array (S, A) or None
+        Which actions are available in each state (True = allowed). Every non-terminal
+        state must keep at least one; terminal rows are set to all True (their actions
+        are the absorbing self-loop). Planners and learners never choose a masked action:
+        in every maximum over actions a masked Q(s, a) counts as -inf (see
+        :attr:`effective_reward`). None: every action everywhere.
     """
 
     next_state: NDArray[np.integer[Any]]
@@ -77,6 +83,7 @@ class TabularMDP:
     gamma: float
     terminal: NDArray[np.bool_] | None = None
     action_names: tuple[str, ...] | None = None
+    action_mask: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         self.gamma = _check_gamma(self.gamma)
@@ -100,6 +107,8 @@ class TabularMDP:
                 raise MDPError(f"action_names has {len(names)} names for {ns.shape[1]} actions")
             self.action_names = names
         self.next_state, self.prob, self.reward, self.terminal = ns, pr, rw, term
+        self.action_mask = self._check_mask(ns.shape[0], ns.shape[1], term)
+        self._effective_reward: NDArray[np.float64] | None = None
 
     # ----------------------------------------------------------------- validation
     @staticmethod
@@ -158,6 +167,31 @@ class TabularMDP:
             raise MDPError(f"terminal must be a boolean array, got dtype {term.dtype}")
         return np.ascontiguousarray(term)
 
+    def _check_mask(
+        self, n_states: int, n_actions: int, term: NDArray[np.bool_] | None
+    ) -> NDArray[np.bool_] | None:
+        if self.action_mask is None:
+            return None
+        mask = np.asarray(self.action_mask)
+        if mask.shape != (n_states, n_actions):
+            raise MDPError(
+                f"action_mask must have shape (S, A) = ({n_states}, {n_actions}), "
+                f"got {mask.shape}"
+            )
+        if mask.dtype != np.bool_:
+            raise MDPError(f"action_mask must be a boolean array, got dtype {mask.dtype}")
+        mask = np.array(mask, dtype=bool, order="C")  # a copy: terminal rows are set below
+        if term is not None:
+            mask[term] = True
+        empty = ~mask.any(axis=1)
+        if empty.any():
+            s = int(np.argmax(empty))
+            raise MDPError(
+                f"action_mask[{s}] masks every action of non-terminal state {s}; "
+                "keep at least one"
+            )
+        return mask
+
     # ----------------------------------------------------------------- properties
     @property
     def n_states(self) -> int:
@@ -179,22 +213,41 @@ class TabularMDP:
         return self.terminal
 
     @property
+    def effective_reward(self) -> NDArray[np.float64]:
+        """R(s, a) with masked actions set to -inf (``reward`` itself when there is no
+        mask): the reward array every planner maximises over, so a masked action never
+        wins a max or an argmax. Computed once and cached."""
+        if self.action_mask is None:
+            return self.reward
+        if self._effective_reward is None:
+            self._effective_reward = np.where(self.action_mask, self.reward, -np.inf)
+        return self._effective_reward
+
+    @property
     def nbytes(self) -> int:
         return int(self.next_state.nbytes + self.prob.nbytes + self.reward.nbytes)
 
     def with_gamma(self, gamma: float) -> TabularMDP:
         """The same model with another discount factor (arrays are shared, not copied)."""
         return TabularMDP(
-            self.next_state, self.prob, self.reward, gamma, self.terminal, self.action_names
+            self.next_state,
+            self.prob,
+            self.reward,
+            gamma,
+            self.terminal,
+            self.action_names,
+            self.action_mask,
         )
 
     # ----------------------------------------------------------------- Bellman
     def q_values(self, V: ArrayLike) -> NDArray[np.float64]:
-        """Q(s, a) = R(s, a) + gamma * sum_k prob[s, a, k] V(next_state[s, a, k]) (eq. 3.9)."""
+        """Q(s, a) = R(s, a) + gamma * sum_k prob[s, a, k] V(next_state[s, a, k]) (eq. 3.9);
+        -inf for a masked action."""
         v = np.asarray(V, dtype=np.float64)
         if v.shape != (self.n_states,):
             raise MDPError(f"V must have shape ({self.n_states},), got {v.shape}")
-        return self.reward + self.gamma * np.einsum("sak,sak->sa", self.prob, v[self.next_state])
+        expected = np.einsum("sak,sak->sa", self.prob, v[self.next_state])
+        return self.effective_reward + self.gamma * expected
 
     def bellman_residual(self, V: ArrayLike) -> float:
         """max_s |max_a Q(s, a) - V(s)|, the sup-norm of T V - V."""
@@ -210,6 +263,7 @@ class TabularMDP:
         gamma: float,
         terminal: ArrayLike | None = None,
         action_names: Sequence[str] | None = None,
+        action_mask: ArrayLike | None = None,
     ) -> TabularMDP:
         """A deterministic MDP from an (S, A) successor table (K = 1, probability 1)."""
         ns = np.asarray(next_state)
@@ -218,7 +272,8 @@ class TabularMDP:
         term = None if terminal is None else np.asarray(terminal)
         names = tuple(action_names) if action_names else None
         rw = np.asarray(reward, dtype=np.float64)
-        return cls(ns[:, :, None], np.ones((*ns.shape, 1)), rw, gamma, term, names)
+        mask = None if action_mask is None else np.asarray(action_mask)
+        return cls(ns[:, :, None], np.ones((*ns.shape, 1)), rw, gamma, term, names, mask)
 
     @classmethod
     def from_dense(
@@ -228,6 +283,7 @@ class TabularMDP:
         gamma: float,
         terminal: ArrayLike | None = None,
         action_names: Sequence[str] | None = None,
+        action_mask: ArrayLike | None = None,
     ) -> TabularMDP:
         """Build from pymdptoolbox's layout: P (A, S, S); R (S, A), (S,) or (A, S, S)."""
         P_arr = np.asarray(P, dtype=np.float64)
@@ -239,6 +295,7 @@ class TabularMDP:
             gamma,
             terminal,
             action_names,
+            action_mask,
         )
 
     @classmethod
@@ -249,6 +306,7 @@ class TabularMDP:
         gamma: float,
         terminal: ArrayLike | None = None,
         action_names: Sequence[str] | None = None,
+        action_mask: ArrayLike | None = None,
     ) -> TabularMDP:
         """Build from a length-A list of scipy.sparse (S, S) transition matrices.
 
@@ -277,7 +335,9 @@ class TabularMDP:
             pr[rows, a, slot] = m.data
             # rows with no entry at all keep probability 0 and are reported by validation
         term = None if terminal is None else np.asarray(terminal)
-        return cls(ns, pr, reward, gamma, term, tuple(action_names) if action_names else None)
+        mask = None if action_mask is None else np.asarray(action_mask)
+        names = tuple(action_names) if action_names else None
+        return cls(ns, pr, reward, gamma, term, names, mask)
 
     def to_sparse(self) -> list[sp.csr_matrix]:
         """The transition matrices as a length-A list of scipy.sparse CSR (S, S) matrices."""
@@ -305,7 +365,8 @@ class TabularMDP:
         return m
 
     def check_policy(self, policy: ArrayLike, name: str = "policy") -> NDArray[np.intp]:
-        """Validate a deterministic stationary policy: shape (S,), actions in range."""
+        """Validate a deterministic stationary policy: shape (S,), actions in range and
+        not masked."""
         pi = np.asarray(policy)
         if pi.shape != (self.n_states,):
             raise MDPError(f"{name} must have shape ({self.n_states},), got {pi.shape}")
@@ -315,6 +376,11 @@ class TabularMDP:
         if bad.any():
             s = int(np.argmax(bad))
             raise MDPError(f"{name}[{s}] = {pi[s]} is not an action in [0, {self.n_actions})")
+        if self.action_mask is not None:
+            masked = ~self.action_mask[np.arange(self.n_states), pi]
+            if masked.any():
+                s = int(np.argmax(masked))
+                raise MDPError(f"{name}[{s}] = {pi[s]} is a masked action of state {s}")
         return pi.astype(np.intp)
 
 

@@ -7,9 +7,19 @@ Notation: T is the Bellman optimality operator of eq. 3.6,
 T_pi the fixed-policy operator (T_pi V)(s) = R(s, pi(s)) + gamma (P_pi V)(s), and
 ||.|| the sup-norm. For gamma < 1 both are gamma-contractions with fixed points V* and V^pi.
 
-Discounted planners (value iteration, policy iteration, prioritized sweeping) refuse
-gamma = 1; :func:`finite_horizon` accepts it (the horizon bounds the sum) and
-:func:`relative_value_iteration` ignores gamma (average-reward criterion, eq. 3.4).
+Value iteration and policy iteration accept gamma = 1 when the MDP has terminal states: a
+*stochastic shortest path* problem (SSP; Bertsekas & Tsitsiklis 1991). It must be proper
+in the weak sense that every state can reach a terminal state under some policy (checked
+by a reverse breadth-first search from the terminal states over the transitions of
+positive probability and unmasked actions); otherwise MDPError names a state that cannot.
+Prioritized sweeping refuses gamma = 1; :func:`finite_horizon` accepts it (the horizon
+bounds the sum) and :func:`relative_value_iteration` ignores gamma (average-reward
+criterion, eq. 3.4).
+
+Action masks (``TabularMDP(..., action_mask=...)``): every planner maximises over
+:attr:`TabularMDP.effective_reward`, where a masked (s, a) has reward -inf, so a masked
+action never wins a max or an argmax and its Q is -inf. Without a mask that array *is*
+``reward`` and the kernels are exactly the unmasked ones.
 
 Every planner returns a :class:`PlanningResult`. The iterative ones run their loops in
 numba kernels (:mod:`auvplan.mdp._kernels`) over the successor arrays, never forming an
@@ -49,6 +59,7 @@ __all__ = [
     "policy_evaluation",
     "policy_iteration",
     "prioritized_sweeping",
+    "proper_policy",
     "relative_value_iteration",
     "value_iteration",
     "warm_up",
@@ -111,6 +122,7 @@ class PlanningResult:
 
 
 def _require_discounted(mdp: TabularMDP, planner: str) -> float:
+    """gamma, for a planner that needs gamma < 1."""
     if not isinstance(mdp, TabularMDP):
         raise MDPError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
     if mdp.gamma >= 1.0:
@@ -164,6 +176,68 @@ def _residual(Q: NDArray[np.float64], V: NDArray[np.float64]) -> float:
     return float(np.max(np.abs(Q.max(axis=1) - V)))
 
 
+def _require_ssp_or_discounted(mdp: TabularMDP, planner: str) -> float:
+    """gamma, for a planner that takes gamma < 1, or gamma = 1 on a stochastic shortest path
+    problem (terminal states that every state can reach: see :func:`proper_policy`)."""
+    if not isinstance(mdp, TabularMDP):
+        raise MDPError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
+    if mdp.gamma >= 1.0:
+        if not mdp.terminal_mask.any():
+            raise MDPError(
+                f"{planner} needs gamma < 1 or terminal states (a stochastic shortest path "
+                f"problem), got gamma = {mdp.gamma} and no terminal state; use "
+                "finite_horizon or relative_value_iteration for undiscounted problems "
+                "without terminal states"
+            )
+        proper_policy(mdp)  # raises MDPError when some state cannot terminate
+    return mdp.gamma
+
+
+def proper_policy(mdp: TabularMDP) -> NDArray[np.intp]:
+    """A policy that reaches a terminal state with probability 1 from every state, or
+    MDPError naming a state from which no policy can reach one.
+
+    A reverse breadth-first search from the terminal states over the transitions
+    (s, a) -> s' with T(s, a, s') > 0 and a unmasked gives each state s its BFS layer d(s)
+    (the fewest steps in which some policy can reach a terminal state with positive
+    probability) and a successor one layer closer; the policy takes an action that reaches
+    that successor. Under it every state moves to a lower layer with positive probability
+    at every step, so it terminates with probability 1. O(S A K) time and memory.
+    """
+    S, A, K = mdp.next_state.shape
+    term = mdp.terminal_mask
+    if not term.any():
+        raise MDPError("proper_policy needs terminal states, the MDP has none")
+    live = mdp.prob > 0.0
+    if mdp.action_mask is not None:
+        live &= mdp.action_mask[:, :, None]
+    src = np.broadcast_to(np.arange(S)[:, None, None], (S, A, K))[live]
+    dst = mdp.next_state[live].astype(np.int64)
+    n_term = int(term.sum())
+    # reversed edges s' -> s, plus a super-node S pointing at every terminal state
+    rows = np.concatenate([dst, np.full(n_term, S, dtype=np.int64)])
+    cols = np.concatenate([src.astype(np.int64), np.flatnonzero(term)])
+    graph = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(S + 1, S + 1))
+    order, pred = csgraph.breadth_first_order(graph, S, directed=True, return_predecessors=True)
+    ok = np.zeros(S + 1, dtype=bool)
+    ok[order] = True
+    bad = np.flatnonzero(~ok[:S])
+    if bad.size:
+        s_bad = int(bad[0])
+        raise MDPError(
+            f"the problem is improper: with gamma = {mdp.gamma} every state must be able to "
+            f"reach a terminal state under some policy, and state {s_bad} cannot "
+            f"({bad.size} such states)"
+        )
+    target = pred[:S]
+    hit = ((mdp.next_state == target[:, None, None]) & live).any(axis=2)
+    if mdp.action_mask is not None:
+        hit &= mdp.action_mask
+    pi = np.argmax(hit, axis=1).astype(np.intp)
+    pi[term] = 0
+    return pi
+
+
 # --------------------------------------------------------------------------- value iteration
 
 
@@ -198,7 +272,7 @@ def _greedy_q(
     """Q = mdp.q_values(V), its greedy policy (lowest action on a tie) and the Bellman
     residual ||max_a Q - V||, in one compiled pass."""
     ns = _unsigned(mdp.next_state)
-    rw = np.ascontiguousarray(mdp.reward)
+    rw = np.ascontiguousarray(mdp.effective_reward)
     if _is_deterministic(mdp):
         Q, policy, residual = _kernels.greedy_q_det(ns.reshape(-1), rw.reshape(-1), mdp.gamma, V)
     else:
@@ -221,7 +295,7 @@ def _vi_kernel(mdp: TabularMDP, variant: str, parallel: bool) -> VIKernel:
     the number of sweeps already done (the symmetric variant's direction follows it)."""
     gamma = mdp.gamma
     ns = _unsigned(mdp.next_state)
-    rw = np.ascontiguousarray(mdp.reward)
+    rw = np.ascontiguousarray(mdp.effective_reward)
     pr = np.ascontiguousarray(mdp.prob)
     fns, frw = ns.reshape(-1), rw.reshape(-1)
     det = _is_deterministic(mdp)
@@ -292,6 +366,18 @@ def value_iteration(
     residual ||T V_{n+1} - V_{n+1}|| <= gamma ||V_{n+1} - V_n|| < epsilon (1 - gamma); the
     greedy policy's value is then within 2 epsilon of V*.
 
+    Stochastic shortest paths (gamma = 1 with terminal states; see the module docstring):
+    the stopping rule is the residual ||V_{n+1} - V_n|| < epsilon. T is then no
+    contraction in the sup-norm, so this is *not* a bound on ||V - V*|| in general (a
+    slowly draining loop can leave V far from V* with small changes). What is guaranteed:
+    ||T V_n - V_n|| < epsilon for the returned V = V_{n+1} (up to one sweep); when every
+    policy that never terminates has return -inf (e.g. all rewards < 0 outside terminal
+    states), T is a contraction in a weighted sup-norm and the iterates converge to V*
+    from any start (Bertsekas & Tsitsiklis 1991), so V -> V* as epsilon -> 0. When
+    ``max_iter`` is reached with gamma = 1, some positive reward, the change per sweep no
+    longer shrinking and the values still rising, the values diverge (a policy collects
+    positive reward forever without terminating) and MDPError says so.
+
     ``variant="jacobi"`` backs up every state from V_n; ``"gauss-seidel"`` updates V in
     place, so later states in a sweep already read the new values; ``"symmetric-gauss-seidel"``
     does the same with sweeps alternately forward (state 0 first) and backward, so values
@@ -307,7 +393,8 @@ def value_iteration(
 
     Parameters
     ----------
-    mdp : discounted model (gamma < 1; gamma = 1 raises MDPError).
+    mdp : a discounted model (gamma < 1), or gamma = 1 with terminal states every state
+        can reach (MDPError names a state that cannot). Masked actions are never chosen.
     epsilon : target accuracy of the returned V in the sup-norm, > 0.
     max_iter : cap on sweeps, >= 1; ``converged`` is False when it is reached first.
     variant : "jacobi", "gauss-seidel" or "symmetric-gauss-seidel".
@@ -325,7 +412,7 @@ def value_iteration(
         ``stopped_by="time_limit"``.
     """
     start = time.perf_counter()
-    gamma = _require_discounted(mdp, "value_iteration")
+    gamma = _require_ssp_or_discounted(mdp, "value_iteration")
     budget = Budget(check_time_limit(time_limit_s), start)
     eps = _check_positive(epsilon, "epsilon")
     n_max = _check_int(max_iter, "max_iter", 1)
@@ -347,10 +434,12 @@ def value_iteration(
         v0 = lower_bound_values(mdp)
     else:
         v0 = _check_values(mdp, V0)
-    threshold = eps * (1.0 - gamma) / gamma
+    threshold = eps * (1.0 - gamma) / gamma if gamma < 1.0 else eps
     run = _vi_kernel(mdp, variant, bool(parallel))
     first = budget.first_chunk(_sweep_guess(mdp))
     V, it, delta, why = _iterate_values(run, v0, threshold, n_max, budget, first)
+    if gamma >= 1.0 and why == MAX_ITER:
+        _check_divergence(mdp, run, V, it)
     Q, policy, residual = _greedy_q(mdp, V)
     name = variant + (", parallel" if parallel else "")
     return PlanningResult(
@@ -364,6 +453,24 @@ def value_iteration(
         algorithm=f"value_iteration[{name}]",
         stopped_by=why,
     )
+
+
+def _check_divergence(mdp: TabularMDP, run: VIKernel, V: NDArray[np.float64], it: int) -> None:
+    """After max_iter undiscounted sweeps: MDPError when the values are diverging upwards
+    (possible only with a positive reward): two more sweeps whose changes do not shrink
+    and raise the maximum value."""
+    live = ~mdp.terminal_mask
+    if not (mdp.effective_reward[live] > 0.0).any():
+        return  # with rewards <= 0 and every state able to terminate, V* is finite
+    V1, _, d1 = run(V, 0.0, 1, it)
+    V2, _, d2 = run(V1, 0.0, 1, it + 1)
+    if d2 >= d1 > 0.0 and V2.max() > V1.max() > V.max():
+        raise MDPError(
+            f"value_iteration with gamma = 1 did not converge in max_iter = {it} sweeps and "
+            f"its values still grow (max V {float(V2.max()):.6g}, change per sweep "
+            f"{float(d2):.6g}): they diverge, so some policy collects positive reward "
+            "forever without terminating; the problem is improper for gamma = 1"
+        )
 
 
 def warm_up(parallel: bool = False) -> float:
@@ -416,10 +523,59 @@ def _improper_state(mdp: TabularMDP, P_pi: sp.csr_matrix) -> int | None:
 
 def _evaluate(mdp: TabularMDP, pi: NDArray[np.intp]) -> NDArray[np.float64]:
     """Solve (I - gamma P_pi) V = R_pi, with V(t) = 0 pinned for terminal states t."""
+    return _solve(mdp, mdp.policy_matrix(pi), _policy_reward(mdp, pi))
+
+
+def _stochastic_policy(mdp: TabularMDP, policy: NDArray[Any]) -> NDArray[np.float64]:
+    """Validate an (S, A) stochastic policy: finite, non-negative rows summing to 1, and
+    no probability on a masked action."""
+    S, A = mdp.n_states, mdp.n_actions
+    if policy.shape != (S, A):
+        raise MDPError(
+            f"a stochastic policy must have shape (S, A) = ({S}, {A}), got {policy.shape}"
+        )
+    try:
+        pi = np.asarray(policy, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise MDPError(f"policy must hold probabilities, got dtype {policy.dtype}") from exc
+    if not np.isfinite(pi).all():
+        s, a = (int(i) for i in np.argwhere(~np.isfinite(pi))[0])
+        raise MDPError(f"policy[{s}, {a}] = {pi[s, a]} is not finite")
+    if (pi < 0).any():
+        s, a = (int(i) for i in np.argwhere(pi < 0)[0])
+        raise MDPError(f"policy[{s}, {a}] = {pi[s, a]} is negative")
+    row = pi.sum(axis=1)
+    off = np.abs(row - 1.0) > 1e-9
+    if off.any():
+        s = int(np.argmax(off))
+        raise MDPError(f"policy[{s}] sums to {float(row[s])!r}, not 1")
+    if mdp.action_mask is not None:
+        bad = (pi > 0) & ~mdp.action_mask
+        if bad.any():
+            s, a = (int(i) for i in np.argwhere(bad)[0])
+            raise MDPError(
+                f"policy[{s}, {a}] = {pi[s, a]} puts probability on a masked action of state {s}"
+            )
+    return pi
+
+
+def _evaluate_stochastic(mdp: TabularMDP, pi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(I - gamma P_pi) V = R_pi with P_pi = sum_a pi(s, a) T(s, a, .) and
+    R_pi = sum_a pi(s, a) R(s, a)."""
+    S, A, K = mdp.next_state.shape
+    w = pi[:, :, None] * mdp.prob
+    rows = np.repeat(np.arange(S), A * K)
+    P_pi = sp.csr_matrix((w.ravel(), (rows, mdp.next_state.ravel())), shape=(S, S))
+    P_pi.eliminate_zeros()
+    r_pi = np.einsum("sa,sa->s", pi, np.where(pi > 0, mdp.reward, 0.0))
+    return _solve(mdp, P_pi, r_pi)
+
+
+def _solve(
+    mdp: TabularMDP, P_pi: sp.csr_matrix, r_pi: NDArray[np.float64]
+) -> NDArray[np.float64]:
     S = mdp.n_states
     gamma = mdp.gamma
-    P_pi = mdp.policy_matrix(pi)
-    r_pi = _policy_reward(mdp, pi)
     if gamma >= 1.0:
         s_bad = _improper_state(mdp, P_pi)
         if s_bad is not None:
@@ -449,9 +605,14 @@ def _evaluate(mdp: TabularMDP, pi: NDArray[np.intp]) -> NDArray[np.float64]:
 
 
 def policy_evaluation(mdp: TabularMDP, policy: ArrayLike) -> NDArray[np.float64]:
-    """Exact value of a deterministic stationary policy: the solution of
+    """Exact value of a stationary policy, deterministic (S,) or stochastic (S, A): the
+    solution of
 
         (I - gamma P_pi) V = R_pi,   P_pi(s, s') = T(s, pi(s), s'),  R_pi(s) = R(s, pi(s)),
+
+    or, for a stochastic policy pi(a | s) (an (S, A) array whose rows are distributions:
+    finite, non-negative, summing to 1 within 1e-9, with no probability on a masked
+    action), P_pi(s, s') = sum_a pi(a | s) T(s, a, s') and R_pi(s) = sum_a pi(a | s) R(s, a),
 
     by a sparse LU solve (scipy.sparse.linalg.spsolve) on the matrix from
     :meth:`TabularMDP.policy_matrix`. Terminal states are pinned to V = 0 (the same
@@ -459,11 +620,15 @@ def policy_evaluation(mdp: TabularMDP, policy: ArrayLike) -> NDArray[np.float64]
 
     gamma = 1 is accepted when the system is solvable: every state must reach a terminal
     state under the policy (a proper policy); otherwise MDPError names a state that does not.
-    The policy is validated with :meth:`TabularMDP.check_policy`.
+    A deterministic policy is validated with :meth:`TabularMDP.check_policy` (a masked
+    action is refused).
     """
     if not isinstance(mdp, TabularMDP):
         raise MDPError(f"mdp must be a TabularMDP, got {type(mdp).__name__}")
-    pi = mdp.check_policy(policy)
+    arr = np.asarray(policy)
+    if arr.ndim == 2:
+        return _evaluate_stochastic(mdp, _stochastic_policy(mdp, arr))
+    pi = mdp.check_policy(arr)
     return _evaluate(mdp, pi)
 
 
@@ -508,11 +673,21 @@ def policy_iteration(
     and ``stopped_by="time_limit"``. One step is always made, and a run within the limit
     is exactly an unlimited run.
 
-    gamma = 1 raises MDPError. ``policy0`` defaults to the greedy policy for V = 0
-    (argmax_a R(s, a)).
+    ``policy0`` defaults to the greedy policy for V = 0 (argmax_a R(s, a) over unmasked
+    actions).
+
+    Stochastic shortest paths (gamma = 1 with terminal states, see the module docstring):
+    ``policy0`` defaults to :func:`proper_policy` (one that terminates from every state),
+    and a given ``policy0`` must be proper. Each improvement keeps the policy proper when
+    every improper policy has return -inf (Bertsekas & Tsitsiklis 1991); when it does not
+    (e.g. a zero-reward loop beats terminating), the evaluation of the improper policy
+    has no finite solution and MDPError names a state that never terminates.
+    Modified evaluation starts from V_0 = V^{policy0} (so T V_0 >= V_0) and stops at
+    ||T V_n - V_n|| < epsilon, a residual, not a bound on ||V - V*|| (see
+    :func:`value_iteration`).
     """
     start = time.perf_counter()
-    gamma = _require_discounted(mdp, "policy_iteration")
+    gamma = _require_ssp_or_discounted(mdp, "policy_iteration")
     n_max = _check_int(max_iter, "max_iter", 1)
     eps = _check_positive(epsilon, "epsilon")
     if evaluation not in ("exact", "modified"):
@@ -520,14 +695,14 @@ def policy_iteration(
     m = _check_int(eval_sweeps, "eval_sweeps", 0)
     budget = Budget(check_time_limit(time_limit_s), start)
     if policy0 is None:
-        pi = _greedy(mdp.reward)
+        pi = proper_policy(mdp) if gamma >= 1.0 else _greedy(mdp.effective_reward)
     else:
         pi = mdp.check_policy(policy0, name="policy0")
     if evaluation == "exact":
         V, Q, pi, it, why = _howard(mdp, pi, n_max, budget)
         name = "policy_iteration[exact]"
     else:
-        threshold = eps * (1.0 - gamma) / gamma
+        threshold = eps * (1.0 - gamma) / gamma if gamma < 1.0 else eps
         V, Q, pi, it, why = _modified_pi(mdp, pi, n_max, m, threshold, budget)
         name = f"policy_iteration[modified, m={m}]"
     return PlanningResult(
@@ -575,7 +750,10 @@ def _modified_pi(
 ) -> PIState:
     """Modified policy iteration from the lower bound min R / (1 - gamma)."""
     gamma = mdp.gamma
-    V = np.full(mdp.n_states, float(mdp.reward.min()) / (1.0 - gamma))
+    if gamma < 1.0:
+        V = np.full(mdp.n_states, float(mdp.reward.min()) / (1.0 - gamma))
+    else:
+        V = _evaluate(mdp, pi)  # a proper policy's value: T V >= V
     why, it = MAX_ITER, 0
     while it < n_max:
         it += 1
@@ -616,9 +794,10 @@ def finite_horizon(mdp: TabularMDP, horizon: int) -> PlanningResult:
     S = mdp.n_states
     V = np.zeros((H + 1, S))
     policy = np.zeros((H, S), dtype=np.intp)
-    Q = mdp.reward
+    rw = mdp.effective_reward
+    Q = rw
     for t in range(H - 1, -1, -1):
-        Q = mdp.reward + mdp.gamma * np.einsum("sak,sak->sa", mdp.prob, V[t + 1][mdp.next_state])
+        Q = rw + mdp.gamma * np.einsum("sak,sak->sa", mdp.prob, V[t + 1][mdp.next_state])
         policy[t] = np.argmax(Q, axis=1)
         V[t] = Q.max(axis=1)
     return PlanningResult(
@@ -693,7 +872,7 @@ def relative_value_iteration(
     h, it, dmin, dmax, why = _relative_sweeps(mdp, t, ref, eps, n_max, budget)
     span = float(dmax - dmin)
     bias = t * h
-    Q = mdp.reward + np.einsum("sak,sak->sa", mdp.prob, bias[mdp.next_state])
+    Q = mdp.effective_reward + np.einsum("sak,sak->sa", mdp.prob, bias[mdp.next_state])
     return PlanningResult(
         V=bias,
         policy=_greedy(Q),
@@ -718,7 +897,7 @@ def _relative_sweeps(
     def work(n: int) -> tuple[int, bool]:
         nonlocal h, it, dmin, dmax
         h, done, dmin, dmax = _kernels.relative_vi(
-            mdp.next_state, mdp.prob, mdp.reward, tau, h, ref, eps, n
+            mdp.next_state, mdp.prob, mdp.effective_reward, tau, h, ref, eps, n
         )
         it += int(done)
         return int(done), bool(dmax - dmin < eps)
@@ -807,7 +986,7 @@ def _sweep_by_priority(
     budget: Budget,
 ) -> tuple[NDArray[np.float64], int, float, str]:
     """The prioritized backups in chunks; the heap lives across them."""
-    ns, pr, rw, gamma = mdp.next_state, mdp.prob, mdp.reward, mdp.gamma
+    ns, pr, rw, gamma = mdp.next_state, mdp.prob, mdp.effective_reward, mdp.gamma
     t = time.perf_counter()
     V, key, heap, pos = _kernels.ps_init(ns, pr, rw, gamma, v0)
     tail_s = FINAL_PASS_SWEEPS * (time.perf_counter() - t)  # ps_init is about one sweep
