@@ -91,6 +91,11 @@ class Engine(Protocol):
     address: str | None
     cluster: str | None
 
+    @property
+    def running(self) -> bool:
+        """Started and not stopped (a caller that finds it running leaves it running)."""
+        ...
+
     def start(self) -> None: ...
 
     def map(
@@ -115,6 +120,10 @@ class InlineEngine:
 
     def __init__(self) -> None:
         self.workers = 1
+
+    @property
+    def running(self) -> bool:
+        return False
 
     def start(self) -> None:
         pass
@@ -213,6 +222,10 @@ class RayEngine:
         self._started = False
 
     # ------------------------------------------------------------------ life
+    @property
+    def running(self) -> bool:
+        return self._started
+
     def start(self) -> None:
         if self._started:
             return
@@ -379,13 +392,16 @@ def execute(
     keep_log: bool = True,
 ) -> Iterator[RunResult]:
     """Run `runs` on `engine` (default: in this process), yielding each result as it
-    finishes (in this process: in order). The engine is started and stopped here."""
+    finishes (in this process: in order). An engine not running yet is started here and
+    stopped at the end; one already running is left running."""
     eng = engine or InlineEngine()
+    owned = not eng.running
     eng.start()
     try:
         yield from eng.map(runs, simulate, timeout_s, store_log, keep_log)
     finally:
-        eng.stop()
+        if owned:
+            eng.stop()
 
 
 class Progress(Protocol):
@@ -443,13 +459,15 @@ def run_campaign(
     Each result is stored as it comes back (one transaction, row and log together), so
     stopping the driver at any moment loses at most the runs in flight; running the same
     call again resumes. `timeout_s` (else the spec's `timeout_s`) limits each run;
-    `retry_failed` runs again the stored runs that have an error."""
+    `retry_failed` runs again the stored runs that have an error. An engine not running
+    yet is started (only when there is something to run) and stopped at the end."""
     from auvplan import __version__
     from auvplan.campaign.store import Store
 
     spec = loaded.spec
     assert spec.name is not None
     runs = expand(spec, loaded.base_dir, loaded.source)
+    owned = not engine.running
     limit = timeout_s if timeout_s is not None else spec.timeout_s
     db = Store(store, write=True)
     try:
@@ -518,7 +536,8 @@ def run_campaign(
                     runs_failed=summary.failed,
                 )
             finally:
-                engine.stop()
+                if owned:
+                    engine.stop()
     finally:
         db.close()
     return summary

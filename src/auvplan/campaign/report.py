@@ -282,13 +282,20 @@ def _energy_figure(
     ys = list(range(1, len(shown) + 1))[::-1]
     filled = [(y, d) for y, d in zip(ys, data, strict=True) if d]
     if filled:
+        import inspect
+
+        horizontal: dict[str, Any] = (
+            {"orientation": "horizontal"}
+            if "orientation" in inspect.signature(ax.boxplot).parameters
+            else {"vert": False}  # matplotlib < 3.10
+        )
         ax.boxplot(
             [d for _, d in filled],
             positions=[y for y, _ in filled],
-            vert=False,
             widths=0.55,
             showfliers=True,
             flierprops={"markersize": 3, "alpha": 0.5},
+            **horizontal,
         )
     for y, g in zip(ys, shown, strict=True):
         e = g["energy_wh"]
@@ -336,7 +343,14 @@ def _latency_figure(
             ax.axvline(v, color="black", linestyle=style, linewidth=1)
             ax.text(v, ax.get_ylim()[1] * 0.95, f" p{q} {v:.1f} ms", fontsize=8, va="top")
         if log_x:
+            from matplotlib.ticker import FuncFormatter
+
             ax.set_xscale("log")
+            plain = FuncFormatter(lambda v, _: f"{v:g}")
+            ax.xaxis.set_major_formatter(plain)
+            ax.xaxis.set_minor_formatter(
+                FuncFormatter(lambda v, _: f"{v:g}" if f"{v:g}"[0] in "25" else "")
+            )
         ax.legend(fontsize=7, loc="upper right")
     else:
         ax.text(
