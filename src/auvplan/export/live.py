@@ -6,11 +6,18 @@ the channels of export/topics.py, the same messages as the MCAP file. The run's 
 is published in simulation time: at full speed, or paced at FACTOR times real time
 (``realtime``); the server's clock (the ``time`` capability) follows the simulation.
 
-A client that subscribes to a channel late (Foxglove opened after the run, or a panel
-added midway) first gets every message the channel has carried so far, in order, then the
-rest live: each message goes to each subscribed client once, in order, whenever it
-connected. After the last message the server stays up until :meth:`LiveServer.stop` (the
-CLI: Ctrl-C), so the run can still be opened.
+A client that subscribes to a channel late (Foxglove opened after the run started, or a
+panel added midway) is brought up to date: when it is the channel's only subscriber, it
+first gets every message the channel has carried so far, in order, then the rest live;
+when other clients already follow the channel (they must not see the history twice), it
+gets the channel's latest message for the topics that hold state (scene, plan, pose, tf)
+and the rest live. After the last message the server stays up until
+:meth:`LiveServer.stop` (the CLI: Ctrl-C), so the run can still be opened.
+
+(The SDK's Python API does not tell which sink a client is, so a message goes to every
+subscriber of its channel; that is why a history is replayed only to a sole subscriber. A
+subscription that lands inside a full-speed burst may get the few messages published in
+the meantime before the replay of the earlier ones.)
 """
 
 from __future__ import annotations
@@ -22,24 +29,27 @@ from collections import defaultdict
 from typing import Any
 
 from auvplan.errors import AuvplanError
+from auvplan.export import topics
 from auvplan.export.scene import Timeline
 
 __all__ = ["LiveServer"]
 
 HOST = "127.0.0.1"
+#: Topics whose latest message is the state (a shared late subscriber gets it).
+_STATEFUL = (*topics.SCENE_TOPICS.values(), topics.PLAN, topics.POSE, topics.TF)
 
 
 class _Listener:
-    """The server's callbacks (its own threads): hand subscriptions to the publisher."""
+    """The server's callbacks (on its own threads): note who follows which channel."""
 
-    def __init__(self, events: queue.Queue[tuple[str, int, int]]):
-        self.events = events
+    def __init__(self, server: LiveServer):
+        self.server = server
 
     def on_subscribe(self, client: Any, channel: Any) -> None:
-        self.events.put(("subscribe", int(client.id), int(channel.id)))
+        self.server._subscribed(int(client.id), int(channel.id))
 
     def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        self.events.put(("unsubscribe", int(client.id), int(channel.id)))
+        self.server._unsubscribed(int(client.id), int(channel.id))
 
 
 class LiveServer:
@@ -53,14 +63,16 @@ class LiveServer:
     def __init__(self, port: int = 8765, name: str = "auvplan"):
         self.requested_port = port
         self.name = name
-        self._events: queue.Queue[tuple[str, int, int]] = queue.Queue()
+        # (channel id, messages sent so far, whether others follow it) per new subscriber
+        self._events: queue.Queue[tuple[int, int, bool]] = queue.Queue()
         self._history: dict[int, list[tuple[Any, int]]] = defaultdict(list)
-        self._synced: dict[int, set[int]] = defaultdict(set)  # channel id -> clients
+        self._subscribers: dict[int, set[int]] = defaultdict(set)  # channel id -> clients
         self._stop = threading.Event()
         self._server: Any = None
         self._channels: Any = None
         self._context: Any = None
         self._topic_ids: dict[str, int] = {}
+        self._topic_of: dict[int, str] = {}
         self._now = 0
 
     # -------------------------------------------------------------- lifecycle
@@ -72,13 +84,14 @@ class LiveServer:
         context = self._context = foxglove.Context()  # kept: the server lives as long as it
         self._channels = Channels(context)
         self._topic_ids = {t: ch.id() for t, ch in self._channels.by_topic.items()}
+        self._topic_of = {i: t for t, i in self._topic_ids.items()}
         try:
             self._server = foxglove.start_server(
                 name=self.name,
                 host=HOST,
                 port=self.requested_port,
                 context=context,
-                server_listener=_Listener(self._events),  # type: ignore[arg-type]
+                server_listener=_Listener(self),  # type: ignore[arg-type]
                 capabilities=[foxglove.Capability.Time],
             )
         except RuntimeError as exc:
@@ -146,32 +159,37 @@ class LiveServer:
             self._stop.wait(0.05)
 
     def _send(self, topic: str, message: Any, t_ns: int) -> None:
-        cid = self._topic_ids[topic]
-        self._history[cid].append((message, t_ns))
-        for client in sorted(self._synced[cid]):
-            self._channels.log(topic, message, t_ns, sink_id=client)
+        self._history[self._topic_ids[topic]].append((message, t_ns))
+        self._channels.log(topic, message, t_ns)
         if t_ns > self._now:
             self._now = t_ns
             if self._server is not None:
                 self._server.broadcast_time(t_ns)
 
+    # the server's threads
+    def _subscribed(self, client: int, cid: int) -> None:
+        others = bool(self._subscribers[cid] - {client})
+        self._subscribers[cid].add(client)
+        self._events.put((cid, len(self._history[cid]), others))
+
+    def _unsubscribed(self, client: int, cid: int) -> None:
+        self._subscribers[cid].discard(client)
+
+    # the publishing thread
     def _serve_subscriptions(self) -> None:
-        """Bring each new subscriber up to date: the channel's messages so far, then live."""
+        """Bring each new subscriber up to date (see the module docstring)."""
         while True:
             try:
-                what, client, cid = self._events.get_nowait()
+                cid, sent, others = self._events.get_nowait()
             except queue.Empty:
                 return
-            if what == "unsubscribe":
-                self._synced[cid].discard(client)
+            topic = self._topic_of.get(cid)
+            if topic is None or sent == 0:
                 continue
-            if client in self._synced[cid]:
-                continue
-            topic = next((t for t, i in self._topic_ids.items() if i == cid), None)
-            if topic is None:
-                continue
-            for message, t_ns in self._history[cid]:
-                self._channels.log(topic, message, t_ns, sink_id=client)
-            self._synced[cid].add(client)
-            if self._server is not None and self._now:
+            history = self._history[cid][:sent]
+            if others:
+                history = history[-1:] if topic in _STATEFUL else []
+            for message, t_ns in history:
+                self._channels.log(topic, message, t_ns)
+            if history and self._server is not None:
                 self._server.broadcast_time(self._now)
