@@ -90,15 +90,23 @@ class _Bar:
             transient=False,
         )
         self.task: Any = None
+        self.waiting: Any = None
         self.failed = 0
         self.done = 0
         self.t0 = 0.0
+
+    def note(self, text: str) -> None:
+        self.waiting = self.progress.console.status(text)
+        self.waiting.start()
 
     def start(self, total: int, skipped: int, planned: int) -> None:
         import time
 
         self.t0 = time.monotonic()
         note = f"{skipped} of {planned} stored before" if skipped else ""
+        if self.waiting is not None:
+            self.waiting.stop()
+            self.waiting = None
         self.progress.start()
         self.task = self.progress.add_task("", total=total, failed=0, rate="-", skipped=note)
 
@@ -113,8 +121,10 @@ class _Bar:
         )
 
     def stop(self) -> None:
-        if self.task is not None:
-            self.progress.stop()
+        if self.waiting is not None:
+            self.waiting.stop()
+            self.waiting = None
+        self.progress.stop()
 
 
 @campaign_app.command("run")

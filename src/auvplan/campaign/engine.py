@@ -407,6 +407,10 @@ def execute(
 class Progress(Protocol):
     """What run_campaign reports to (the CLI's progress bar)."""
 
+    def note(self, text: str) -> None:
+        """What the driver is doing before the first run (starting or joining Ray)."""
+        ...
+
     def start(self, total: int, skipped: int, planned: int) -> None: ...
 
     def advance(self, result: RunResult) -> None: ...
@@ -488,6 +492,9 @@ def run_campaign(
             skipped=len(runs) - len(todo),
         )
         if todo:
+            if progress is not None and not engine.running and engine.name == "ray":
+                where = "a local Ray" if engine.address is None else f"Ray at {engine.address}"
+                progress.note(f"starting {where}, loading auvplan into the workers")
             engine.start()
         summary.cluster, summary.workers = engine.cluster, engine.workers
         summary.warm_up_s = list(getattr(engine, "warm_up_s", []))
