@@ -199,6 +199,7 @@ class RosMessages:
         return self.new("visualization_msgs/msg/MarkerArray", markers=markers)
 
     def marker(self, ns: str, mid: int, t_ns: int, frame: str, **values: Any) -> Any:
+        values.setdefault("pose", self.pose((0.0, 0.0, 0.0)))  # an identity, never a zero
         return self.new(
             "visualization_msgs/msg/Marker",
             header=self.header(t_ns, frame),
@@ -229,7 +230,6 @@ class RosMessages:
         for ln in e.lines:
             yield mk(
                 5 if ln.segments else 4,
-                pose=self.pose((0.0, 0.0, 0.0)),
                 scale=vec((ln.width, 0.0, 0.0)),
                 color=colour(ln.colour),
                 points=[self.point(p) for p in ln.points],
@@ -237,7 +237,6 @@ class RosMessages:
         for a in e.arrows:
             yield mk(
                 0,
-                pose=self.pose((0.0, 0.0, 0.0)),
                 scale=vec((0.08 * a.length, 0.22 * a.length, 0.3 * a.length)),
                 color=colour(a.colour),
                 points=[self.point(a.tail), self.point(a.head)],
@@ -245,7 +244,6 @@ class RosMessages:
         for tri in e.triangles:
             yield mk(
                 11,
-                pose=self.pose((0.0, 0.0, 0.0)),
                 scale=vec((1.0, 1.0, 1.0)),
                 color=colour(tri.colour),
                 points=[self.point(p) for p in tri.points],
@@ -253,7 +251,6 @@ class RosMessages:
         for p in e.points:
             yield mk(
                 7,
-                pose=self.pose((0.0, 0.0, 0.0)),
                 scale=vec((p.size, p.size, p.size)),
                 color=colour(p.colour),
                 points=[self.point(q) for q in p.points],
