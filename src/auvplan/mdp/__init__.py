@@ -9,6 +9,12 @@ from auvplan.mdp.model import MDPError, TabularMDP
 
 __all__ = ["MDPError", "TabularMDP"]
 
+from auvplan.mdp.goal_directed import (
+    GoalDirectedResult,
+    lao_star,
+    lrtdp,
+    topological_value_iteration,
+)
 from auvplan.mdp.learners import LearningResult, TDResult, dyna_q, q_learning, sarsa, td0
 from auvplan.mdp.planners import (
     PlanningResult,
@@ -30,13 +36,17 @@ from auvplan.mdp.schedules import (
 )
 
 __all__ += [
+    "GoalDirectedResult",
     "PlanningResult",
     "finite_horizon",
+    "lao_star",
+    "lrtdp",
     "policy_evaluation",
     "policy_iteration",
     "prioritized_sweeping",
     "proper_policy",
     "relative_value_iteration",
+    "topological_value_iteration",
     "value_iteration",
 ]
 

@@ -743,3 +743,172 @@ def prioritized_sweep(ns, pr, rw, gamma, V, pred_ptr, pred_idx, threshold, max_u
         ns, pr, rw, gamma, cur, key, heap, pos, pred_ptr, pred_idx, threshold, max_updates
     )
     return cur, updates, top
+
+
+# --------------------------------------------------------------------------- goal-directed planning
+
+
+@njit(cache=True)
+def successor_graph(ns, pr, mask, use_mask):
+    """CSR successor lists over the transitions of positive probability and unmasked
+    actions: the successors of s are ``idx[ptr[s]:ptr[s + 1]]`` (repeats possible)."""
+    S, A, K = ns.shape
+    ptr = np.zeros(S + 1, dtype=np.int64)
+    for s in range(S):
+        n = 0
+        for a in range(A):
+            if use_mask and not mask[s, a]:
+                continue
+            for k in range(K):
+                if pr[s, a, k] > 0.0:
+                    n += 1
+        ptr[s + 1] = ptr[s] + n
+    idx = np.empty(ptr[S], dtype=np.int64)
+    for s in range(S):
+        j = ptr[s]
+        for a in range(A):
+            if use_mask and not mask[s, a]:
+                continue
+            for k in range(K):
+                if pr[s, a, k] > 0.0:
+                    idx[j] = ns[s, a, k]
+                    j += 1
+    return ptr, idx
+
+
+@njit(cache=True)
+def reachable_from(ptr, idx, start):
+    """The states reachable from ``start`` (itself included) in the CSR graph, in BFS order."""
+    S = ptr.shape[0] - 1
+    seen = np.zeros(S, dtype=np.bool_)
+    order = np.empty(S, dtype=np.int64)
+    order[0] = start
+    seen[start] = True
+    head = 0
+    tail = 1
+    while head < tail:
+        s = order[head]
+        head += 1
+        for j in range(ptr[s], ptr[s + 1]):
+            t = idx[j]
+            if not seen[t]:
+                seen[t] = True
+                order[tail] = t
+                tail += 1
+    return order[:tail]
+
+
+@njit(cache=True)
+def _scc_solve(ns, pr, rw, gamma, V, comp, n, terminal, threshold, max_iter, has_loop):
+    """Gauss-Seidel value iteration on the states comp[:n] of one strongly connected
+    component, the values outside it held fixed, until the largest change < threshold.
+    Returns the sweeps done (max_iter + 1 when the cap stopped it)."""
+    A = ns.shape[1]
+    K = ns.shape[2]
+    if n == 1 and not has_loop:
+        s = comp[0]
+        if not terminal[s]:
+            V[s] = _gen_best(ns, pr, rw, gamma, V, s, A, K)
+        return 1
+    it = 0
+    while it < max_iter:
+        it += 1
+        delta = 0.0
+        for i in range(n):
+            s = comp[i]
+            if terminal[s]:
+                continue
+            b = _gen_best(ns, pr, rw, gamma, V, s, A, K)
+            delta = max(delta, abs(b - V[s]))
+            V[s] = b
+        if delta < threshold:
+            return it
+    return max_iter + 1
+
+
+@njit(cache=True)
+def topological_vi(ns, pr, rw, gamma, terminal, ptr, idx, roots, threshold, max_iter):
+    """Topological value iteration (Dai & Goldsmith 2007) over the CSR successor graph:
+    Tarjan's algorithm (iterative) from each root in turn; it emits the strongly connected
+    components in reverse topological order (a component after every component it can
+    reach), and each is solved by :func:`_scc_solve` as soon as it is emitted, its
+    successors' values being final. Returns (V, touched, components, single-state
+    backups, all components converged)."""
+    S = ns.shape[0]
+    V = np.zeros(S)
+    index = np.full(S, -1, dtype=np.int64)
+    low = np.zeros(S, dtype=np.int64)
+    on_stack = np.zeros(S, dtype=np.bool_)
+    stack = np.empty(S, dtype=np.int64)
+    sp = 0
+    call_s = np.empty(S, dtype=np.int64)
+    call_j = np.empty(S, dtype=np.int64)
+    comp = np.empty(S, dtype=np.int64)
+    touched = np.zeros(S, dtype=np.bool_)
+    counter = 0
+    n_comp = 0
+    backups = 0
+    ok = True
+    for r in range(roots.shape[0]):
+        root = roots[r]
+        if index[root] >= 0:
+            continue
+        depth = 0
+        call_s[0] = root
+        call_j[0] = ptr[root]
+        index[root] = counter
+        low[root] = counter
+        counter += 1
+        stack[sp] = root
+        sp += 1
+        on_stack[root] = True
+        while depth >= 0:
+            v = call_s[depth]
+            j = call_j[depth]
+            if j < ptr[v + 1]:
+                call_j[depth] = j + 1
+                w = idx[j]
+                if index[w] < 0:
+                    index[w] = counter
+                    low[w] = counter
+                    counter += 1
+                    stack[sp] = w
+                    sp += 1
+                    on_stack[w] = True
+                    depth += 1
+                    call_s[depth] = w
+                    call_j[depth] = ptr[w]
+                elif on_stack[w] and index[w] < low[v]:
+                    low[v] = index[w]
+                continue
+            # v is finished
+            if low[v] == index[v]:
+                n = 0
+                while True:
+                    sp -= 1
+                    w = stack[sp]
+                    on_stack[w] = False
+                    comp[n] = w
+                    n += 1
+                    touched[w] = True
+                    if w == v:
+                        break
+                has_loop = False
+                if n == 1:
+                    for jj in range(ptr[v], ptr[v + 1]):
+                        if idx[jj] == v:
+                            has_loop = True
+                            break
+                done = _scc_solve(ns, pr, rw, gamma, V, comp, n, terminal, threshold, max_iter,
+                                  has_loop)
+                if done > max_iter:
+                    ok = False
+                    done = max_iter
+                backups += done * n
+                n_comp += 1
+            depth -= 1
+            if depth >= 0:
+                u = call_s[depth]
+                if low[v] < low[u]:
+                    low[u] = low[v]
+    return V, touched, n_comp, backups, ok
