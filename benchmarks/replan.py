@@ -27,8 +27,8 @@ from auvplan.mdp import (
     relative_value_iteration,
     value_iteration,
 )
-from auvplan.mission.mission import Mission, load_mission
-from auvplan.sim.runner import run_mission
+from auvplan.mission.mission import load_mission
+from auvplan.sim.log import RunLog
 from benchmarks.common import Config, Row, register_suite
 from benchmarks.grids import GridSpec, cube_grid
 
@@ -46,21 +46,26 @@ ALGORITHMS: tuple[tuple[str, int | None], ...] = (
 )
 
 
-def with_algorithm(mission: Mission, algorithm: str, learning_steps: int | None = None) -> Mission:
-    update: dict[str, Any] = {"algorithm": algorithm}
-    if learning_steps is not None:
-        update["learning_steps"] = learning_steps
-    adapter = mission.spec.adapter.model_copy(update=update)
-    return Mission(mission.spec.model_copy(update={"adapter": adapter}), mission.source)
+def campaign_logs(spec: dict[str, Any]) -> list[RunLog]:
+    """The run logs of a campaign spec, run in this process by the campaign engine
+    (auvplan.campaign: the one implementation of running many missions)."""
+    from auvplan.campaign.engine import execute
+    from auvplan.campaign.spec import expand, parse_campaign
+
+    logs = []
+    for result in execute(expand(parse_campaign(spec, "benchmark")), keep_log=True):
+        if result.log is None:
+            raise RuntimeError(f"benchmark run failed: {result.row.get('error')}")
+        logs.append(result.log)
+    return logs
 
 
 def latency(repeats: int = 5, scenario: str = "pipeline-current") -> list[dict[str, Any]]:
-    mission = load_mission(scenario)
-    run_mission(mission)  # load the compiled kernels once, as a vehicle does before diving
+    # the first run loads the compiled kernels, as a vehicle does before diving
+    logs = campaign_logs({"missions": [scenario], "repeats": repeats + 1})[1:]
     times: list[float] = []
     states: list[int] = []
-    for _ in range(repeats):
-        log = run_mission(mission)
+    for log in logs:
         for r in log.replans[1:]:
             times.append(r.seconds)
             states.append(r.n_states)
@@ -80,18 +85,20 @@ def latency(repeats: int = 5, scenario: str = "pipeline-current") -> list[dict[s
 
 
 def algorithms(scenario: str = "pipeline-current") -> list[dict[str, Any]]:
-    base = load_mission(scenario)
+    default_steps = load_mission(scenario).spec.adapter.learning_steps
     rows = []
     for alg, steps in ALGORITHMS:
-        mission = with_algorithm(base, alg, steps)
-        run_mission(mission)  # warm caches
-        log = run_mission(mission)
+        overrides: dict[str, list[Any]] = {"adapter.algorithm": [alg]}
+        if steps is not None:
+            overrides["adapter.learning_steps"] = [steps]
+        # two repeats of the same run: the first warms the caches, the second is measured
+        log = campaign_logs({"missions": [scenario], "overrides": overrides, "repeats": 2})[1]
         first = log.replans[0]
         later = [r.seconds for r in log.replans[1:]]
         rows.append(
             {
                 "algorithm": alg,
-                "learning steps": mission.spec.adapter.learning_steps if alg in LEARN else None,
+                "learning steps": (steps or default_steps) if alg in LEARN else None,
                 "outcome": log.outcome,
                 "first plan ms": round(first.seconds * 1e3, 1),
                 "replans": len(later),
