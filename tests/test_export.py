@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -477,3 +478,48 @@ def test_demo_writes_one_mcap_per_run_with_the_scenario_parameters(tmp_path: Pat
     _, messages = _read_mcap(path)
     vehicle = [m for _, ch, m in messages if ch.topic == topics.SCENE_VEHICLE]
     assert len(vehicle) == 2  # the camera view, then its removal when the camera fails
+
+
+def test_a_missing_viz_extra_is_a_user_error_before_any_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import importlib.util
+
+    from auvplan.export import outputs
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        outputs.importlib.util,
+        "find_spec",
+        lambda name, *a: None if name in ("foxglove", "rosbags") else real(name, *a),
+    )
+    for argv in (
+        ["run", "pipeline-nominal", "--mcap", str(tmp_path / "x.mcap")],
+        ["run", "pipeline-nominal", "--live"],
+        ["run", "pipeline-nominal", "--rosbag2", str(tmp_path / "bag")],
+        ["demo", "--mcap", "--out", str(tmp_path / "demo"), "--seeds", "0", "-q"],
+    ):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2, argv
+        assert "pip install 'auvplan[viz]'" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root may write anywhere"
+)
+def test_an_unwritable_directory_is_a_user_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        with pytest.raises(SystemExit) as exc:
+            main(["run", "pipeline-nominal", "--mcap", str(locked / "run.mcap")])
+        assert exc.value.code == 2
+        assert f"--mcap: cannot write to directory '{locked}'" in capsys.readouterr().err
+        assert list(locked.iterdir()) == []
+    finally:
+        locked.chmod(0o755)
