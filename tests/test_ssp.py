@@ -11,12 +11,16 @@ import pytest
 from auvplan.mdp import (
     MDPError,
     TabularMDP,
+    dyna_q,
     finite_horizon,
     policy_evaluation,
     policy_iteration,
     prioritized_sweeping,
     proper_policy,
+    q_learning,
     relative_value_iteration,
+    sarsa,
+    td0,
     value_iteration,
 )
 
@@ -346,3 +350,40 @@ def test_terminal_rows_of_a_mask_are_allowed_and_conversions_keep_the_mask() -> 
         assert m.action_mask is not None
         np.testing.assert_array_equal(m.action_mask, mdp.action_mask)
     assert value_iteration(dense).V[0] == -2.0
+
+
+# --------------------------------------------------------------------------- masks in learners
+
+
+def _tempting() -> TabularMDP:
+    """0 --a0--> goal 2 with reward +100 (masked), 0 --a1--> 1 --a0/a1--> goal (-1 each)."""
+    mask = np.array([[False, True], [True, True], [True, True]])
+    return TabularMDP.deterministic([[2, 1], [2, 2], [2, 2]], [[100.0, -1.0], [-1.0, -1.0],
+                                    [0.0, 0.0]], 0.9, [False, False, True], None, mask)
+
+
+@pytest.mark.parametrize("learn", [q_learning, sarsa, dyna_q])
+@pytest.mark.parametrize("epsilon", [0.0, 0.5, 1.0])
+def test_learners_never_take_a_masked_action(learn: Any, epsilon: float) -> None:
+    mdp = _tempting()
+    res = learn(mdp, n_steps=2000, epsilon=epsilon, seed=1, start=0)
+    assert res.Q[0, 0] == -np.inf  # never updated, so never taken
+    assert res.policy[0] == 1
+    assert np.all(res.episode_returns == -2.0)  # the +100 was never collected
+    np.testing.assert_allclose(res.Q[0, 1], -1.9, atol=1e-6)
+
+
+def test_learners_without_a_mask_are_unchanged_by_the_mask_code() -> None:
+    free = TabularMDP.deterministic([[2, 1], [2, 2], [2, 2]], [[100.0, -1.0], [-1.0, -1.0],
+                                    [0.0, 0.0]], 0.9, [False, False, True])
+    res = q_learning(free, n_steps=500, epsilon=0.5, seed=1, start=0)
+    assert np.isfinite(res.Q).all() and res.policy[0] == 0
+    assert (res.episode_returns == 100.0).any()
+
+
+def test_td0_refuses_a_policy_with_a_masked_action() -> None:
+    mdp = _tempting()
+    with pytest.raises(MDPError, match=r"policy\[0\] = 0 is a masked action of state 0"):
+        td0(mdp, np.array([0, 0, 0]), n_steps=10, alpha=0.1, seed=0, start=0)
+    V = td0(mdp, np.array([1, 0, 0]), n_steps=2000, alpha=0.1, seed=0, start=0).V
+    assert V[0] == pytest.approx(-1.9, abs=1e-6)

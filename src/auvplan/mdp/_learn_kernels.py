@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from numba import njit
 
 from auvplan.mdp._rng import load, next_float, next_int, store
@@ -96,11 +97,19 @@ def greedy(Q: Any, s: int, st: Any) -> Any:
 
 @njit(cache=True, inline="always")
 def epsilon_greedy(Q: Any, s: int, eps: float, st: Any) -> Any:
-    """A uniformly random action with probability eps, else a greedy one (no draw at eps 0)."""
+    """A uniformly random action with probability eps, else a greedy one (no draw at eps 0).
+
+    A masked action has Q = -inf (see :mod:`auvplan.mdp.learners`): greedy never picks it,
+    and a random draw that hits one is drawn again, so the random action is uniform over
+    the allowed ones. Without a mask no Q is -inf (Q0 must be finite) and no redraw ever
+    happens: the same draws as before masks existed."""
     if eps > 0.0:
         u, st = next_float(st)
         if u < eps:
-            return next_int(st, Q.shape[1])
+            a, st = next_int(st, Q.shape[1])
+            while Q[s, a] == -np.inf:
+                a, st = next_int(st, Q.shape[1])
+            return a, st
     return greedy(Q, s, st)
 
 

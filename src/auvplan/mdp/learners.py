@@ -17,6 +17,11 @@ object with the Gymnasium API over discrete spaces:
   drawn from ``seed``. A ``terminated`` step's target is the reward alone; a truncated one
   (by the environment or by ``max_episode_steps``) bootstraps from s'.
 
+**Action masks.** On a TabularMDP with an ``action_mask`` the control learners set the
+masked Q(s, a) to -inf before the first step: a greedy choice never takes one, a random
+(exploring) choice is uniform over the allowed actions only, and the returned ``Q`` keeps
+-inf there. :func:`td0` refuses a policy that uses a masked action.
+
 Randomness comes from a xoshiro256** generator (:mod:`auvplan.mdp._rng`) seeded from
 ``numpy.random.default_rng(seed)``, so the same seed (an int, or a Generator in the same
 state) gives bit-identical results, with or without a ``progress`` callback.
@@ -64,7 +69,8 @@ Progress = Callable[[int], None] | None
 class LearningResult:
     """What a control learner (Q-learning, SARSA, Dyna-Q) returns.
 
-    Q : (S, A) learned action values (terminal rows of a TabularMDP stay 0).
+    Q : (S, A) learned action values (terminal rows of a TabularMDP stay 0; masked
+        actions -inf).
     policy : (S,) greedy policy argmax_a Q(s, a) (the lowest action on a tie).
     episode_returns : undiscounted returns of the episodes that ended during the run, at a
         terminal state or by truncation; the episode still running at the end is left out.
@@ -485,6 +491,8 @@ def _kernel_call(
     """The compiled loop of a control learner on a TabularMDP, as a KernelCall."""
     term = mdp.terminal_mask
     Q[term] = 0.0  # a terminal state's value is 0; its row is never updated
+    if mdp.action_mask is not None:
+        Q[~mdp.action_mask] = -np.inf  # never greedy, never explored (see epsilon_greedy)
     assert c.starts is not None
     rng = seed_state(c.rng)
     carry, ep_ret = _new_carry()
@@ -631,7 +639,8 @@ def td0(
 
     V(s) <- V(s) + alpha [r + gamma V(s') - V(s)], following ``policy`` (an (S,) array of
     actions) with no exploration; V(s') is taken as 0 when s' is terminal. States the
-    policy never reaches keep V = 0. Other parameters (``time_limit_s`` too) as
+    policy never reaches keep V = 0. On a masked TabularMDP a policy that takes a masked
+    action is refused (MDPError). Other parameters (``time_limit_s`` too) as
     :func:`q_learning`.
     """
     c = _common(
@@ -639,6 +648,8 @@ def td0(
     )
     src = c.src
     pi = _check_policy(policy, src.n_states, src.n_actions)
+    if src.mdp is not None and src.mdp.action_mask is not None:
+        src.mdp.check_policy(pi)  # refuses a masked action
     V = np.zeros(src.n_states, dtype=np.float64)
     counts = _counts(c.alpha, src.n_states, 1)
     if src.mdp is None:
