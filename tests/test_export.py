@@ -506,15 +506,22 @@ def test_a_missing_viz_extra_is_a_user_error_before_any_run(
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.skipif(
-    not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root may write anywhere"
-)
 def test_an_unwritable_directory_is_a_user_error(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """A directory the user may not write to (root may write anywhere, so the permission
+    answer is the operating system's as an unprivileged user would get it)."""
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o555)
+    real_access = os.access
+
+    def access(path: Any, mode: int, *args: Any, **kwargs: Any) -> bool:
+        if Path(path) == locked and mode & os.W_OK:
+            return False
+        return real_access(path, mode, *args, **kwargs)
+
+    monkeypatch.setattr(os, "access", access)
     try:
         with pytest.raises(SystemExit) as exc:
             main(["run", "pipeline-nominal", "--mcap", str(locked / "run.mcap")])
