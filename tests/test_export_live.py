@@ -19,16 +19,13 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import websockets
 
 from auvplan.errors import AuvplanError
 from auvplan.export import topics
+from auvplan.export.live import LiveServer
 from auvplan.export.scene import build_timeline
 from test_export_helpers import free_port, params, port_is_free, position, protobuf_decoder, run_log
-
-pytest.importorskip("foxglove")
-websockets = pytest.importorskip("websockets")
-
-from auvplan.export.live import LiveServer  # noqa: E402
 
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 OP_MESSAGE_DATA = 0x01

@@ -8,18 +8,15 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
 from auvplan.cli import main
 from auvplan.errors import AuvplanError
 from auvplan.export import topics
+from auvplan.export.ros import write_rosbag1, write_rosbag2
 from auvplan.export.scene import LogEntry, build_timeline
 from test_export_helpers import params, position, run_log
-
-pytest.importorskip("rosbags")
-from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
-
-from auvplan.export.ros import write_rosbag1, write_rosbag2
 
 
 def _read(path: Path) -> dict[str, list[tuple[int, str, Any]]]:
@@ -124,7 +121,8 @@ def test_rosbag1_decodes_to_the_run_log(tmp_path: Path, scenario: str) -> None:
 
 
 def test_rosbag1_reads_in_debians_rosbag(tmp_path: Path) -> None:
-    rosbag = pytest.importorskip("rosbag")
+    import rosbag  # Debian's python3-rosbag (scripts/system-deps.sh)
+
     log = run_log("pipeline-current")
     path = write_rosbag1(build_timeline(log, params("pipeline-current")), tmp_path / "run.bag")
     with rosbag.Bag(str(path)) as bag:
