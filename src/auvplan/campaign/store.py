@@ -152,8 +152,10 @@ class Store:
 
     # ------------------------------------------------------------------ setup
     def _lock(self) -> None:
-        import fcntl
-
+        try:
+            import fcntl
+        except ImportError:  # Windows: no advisory lock; keep to one driver by hand
+            return
         lock = self.path.with_name(self.path.name + ".lock")
         fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
         try:
