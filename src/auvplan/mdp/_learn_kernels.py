@@ -97,12 +97,19 @@ def greedy(Q: Any, s: int, st: Any) -> Any:
 
 @njit(cache=True, inline="always")
 def epsilon_greedy(Q: Any, s: int, eps: float, st: Any) -> Any:
-    """A uniformly random action with probability eps, else a greedy one (no draw at eps 0).
+    """A uniformly random action with probability eps, else a greedy one (no draw at eps 0)."""
+    if eps > 0.0:
+        u, st = next_float(st)
+        if u < eps:
+            return next_int(st, Q.shape[1])
+    return greedy(Q, s, st)
 
-    A masked action has Q = -inf (see :mod:`auvplan.mdp.learners`): greedy never picks it,
-    and a random draw that hits one is drawn again, so the random action is uniform over
-    the allowed ones. Without a mask no Q is -inf (Q0 must be finite) and no redraw ever
-    happens: the same draws as before masks existed."""
+
+@njit(cache=True, inline="always")
+def epsilon_greedy_masked(Q: Any, s: int, eps: float, st: Any) -> Any:
+    """:func:`epsilon_greedy` for a masked model, whose masked actions have Q = -inf (see
+    :mod:`auvplan.mdp.learners`): greedy never picks one, and a random draw that hits one
+    is drawn again, so the random action is uniform over the allowed ones."""
     if eps > 0.0:
         u, st = next_float(st)
         if u < eps:
@@ -111,6 +118,15 @@ def epsilon_greedy(Q: Any, s: int, eps: float, st: Any) -> Any:
                 a, st = next_int(st, Q.shape[1])
             return a, st
     return greedy(Q, s, st)
+
+
+@njit(cache=True, inline="always")
+def choose(Q: Any, s: int, eps: float, st: Any, masked: bool) -> Any:
+    """The behaviour action; ``masked`` is a compile-time constant in every kernel, so an
+    unmasked run compiles to plain :func:`epsilon_greedy`."""
+    if masked:
+        return epsilon_greedy_masked(Q, s, eps, st)
+    return epsilon_greedy(Q, s, eps, st)
 
 
 @njit(cache=True, inline="always")
@@ -169,6 +185,7 @@ def _q_learning_loop(
     n_ret: int,
     al_kind: int,
     ep_kind: int,
+    masked: bool,
 ) -> tuple[int, int]:
     """Q(s,a) += alpha (r + gamma max_a' Q(s',a') - Q(s,a))  (thesis eq. 3.11)."""
     cap = returns.shape[0]
@@ -189,7 +206,7 @@ def _q_learning_loop(
             ep_ret = 0.0
             reset = 0
         t = t0 + i
-        a, st = epsilon_greedy(Q, s, explore_rate(ep_kind, ep_p1, eps_s, t), st)
+        a, st = choose(Q, s, explore_rate(ep_kind, ep_p1, eps_s, t), st, masked)
         s2, st = sample_next(next_state, prob, s, a, st)
         r = reward[s, a]
         done = terminal[s2]
@@ -236,6 +253,7 @@ def _sarsa_loop(
     n_ret: int,
     al_kind: int,
     ep_kind: int,
+    masked: bool,
 ) -> tuple[int, int]:
     """Q(s,a) += alpha (r + gamma Q(s',a') - Q(s,a)), a' the next behaviour action."""
     cap = returns.shape[0]
@@ -255,7 +273,7 @@ def _sarsa_loop(
             if n_ret >= cap:
                 break
             s, st = draw_start(starts, st)
-            a, st = epsilon_greedy(Q, s, eps, st)
+            a, st = choose(Q, s, eps, st, masked)
             ep_len = 0
             ep_ret = 0.0
             reset = 0
@@ -266,7 +284,7 @@ def _sarsa_loop(
             a2 = 0
             target = r
         else:
-            a2, st = epsilon_greedy(Q, s2, eps, st)
+            a2, st = choose(Q, s2, eps, st, masked)
             target = r + gamma * Q[s2, a2]
         alpha = step_size(al_kind, al_p1, al_p2, alpha_s, t, counts, s, a)
         Q[s, a] += alpha * (target - Q[s, a])
@@ -404,6 +422,7 @@ def _dyna_q_loop(
     n_plan: int,
     al_kind: int,
     ep_kind: int,
+    masked: bool,
 ) -> tuple[int, int]:
     """Q-learning on each real step, then ``n_plan`` updates from the stored transitions.
 
@@ -428,7 +447,7 @@ def _dyna_q_loop(
             ep_ret = 0.0
             reset = 0
         t = t0 + i
-        a, st = epsilon_greedy(Q, s, explore_rate(ep_kind, ep_p1, eps_s, t), st)
+        a, st = choose(Q, s, explore_rate(ep_kind, ep_p1, eps_s, t), st, masked)
         s2, st = sample_next(next_state, prob, s, a, st)
         r = reward[s, a]
         done = terminal[s2]
@@ -533,36 +552,45 @@ def _td0_loop(
 def q_learning_kernel(
     next_state: Any, prob: Any, reward: Any, terminal: Any, starts: Any, Q: Any,
     counts: Any, alpha_s: Any, eps_s: Any, gamma: float, max_ep: int, t0: int, n: int,
-    rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int,
+    rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int, masked: bool,
 ) -> tuple[int, int]:
-    """Run up to ``n`` Q-learning steps from global step ``t0`` (see the module docstring)."""
+    """Run up to ``n`` Q-learning steps from global step ``t0`` (see the module docstring);
+    ``masked``: the model has an action mask (its masked Q are -inf)."""
     al_kind = int(alpha_s[0])
     ep_kind = int(eps_s[0])
+    if masked:
+        return _q_learning_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
+                                eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
+                                al_kind, ep_kind, True)
     if al_kind == KIND_CONSTANT and ep_kind == KIND_CONSTANT:
-        return _q_learning_loop(next_state, prob, reward, terminal, starts, Q, counts,
-                                alpha_s, eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a,
-                                returns, n_ret, KIND_CONSTANT, KIND_CONSTANT)
-    return _q_learning_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
-                            eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns,
-                            n_ret, al_kind, ep_kind)
+        return _q_learning_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
+                                eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
+                                KIND_CONSTANT, KIND_CONSTANT, False)
+    return _q_learning_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
+                            gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, al_kind,
+                            ep_kind, False)
 
 
 @njit(cache=True)
 def sarsa_kernel(
     next_state: Any, prob: Any, reward: Any, terminal: Any, starts: Any, Q: Any,
     counts: Any, alpha_s: Any, eps_s: Any, gamma: float, max_ep: int, t0: int, n: int,
-    rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int,
+    rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int, masked: bool,
 ) -> tuple[int, int]:
     """Run up to ``n`` SARSA steps from global step ``t0``."""
     al_kind = int(alpha_s[0])
     ep_kind = int(eps_s[0])
+    if masked:
+        return _sarsa_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
+                           gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, al_kind,
+                           ep_kind, True)
     if al_kind == KIND_CONSTANT and ep_kind == KIND_CONSTANT:
-        return _sarsa_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
-                           eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                           KIND_CONSTANT, KIND_CONSTANT)
+        return _sarsa_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
+                           gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
+                           KIND_CONSTANT, KIND_CONSTANT, False)
     return _sarsa_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
                        gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, al_kind,
-                       ep_kind)
+                       ep_kind, False)
 
 
 @njit(cache=True)
@@ -570,18 +598,22 @@ def dyna_q_kernel(
     next_state: Any, prob: Any, reward: Any, terminal: Any, starts: Any, Q: Any,
     counts: Any, alpha_s: Any, eps_s: Any, gamma: float, max_ep: int, t0: int, n: int,
     rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int, buf_s: Any, buf_a: Any,
-    buf_s2: Any, n_plan: int,
+    buf_s2: Any, n_plan: int, masked: bool,
 ) -> tuple[int, int]:
     """Run up to ``n`` real Dyna-Q steps (each followed by ``n_plan`` planning updates)."""
     al_kind = int(alpha_s[0])
     ep_kind = int(eps_s[0])
+    if masked:
+        return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
+                            gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, buf_s,
+                            buf_a, buf_s2, n_plan, al_kind, ep_kind, True)
     if al_kind == KIND_CONSTANT and ep_kind == KIND_CONSTANT:
-        return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
-                            eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                            buf_s, buf_a, buf_s2, n_plan, KIND_CONSTANT, KIND_CONSTANT)
-    return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
-                        eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                        buf_s, buf_a, buf_s2, n_plan, al_kind, ep_kind)
+        return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
+                            gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, buf_s,
+                            buf_a, buf_s2, n_plan, KIND_CONSTANT, KIND_CONSTANT, False)
+    return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
+                        gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, buf_s, buf_a,
+                        buf_s2, n_plan, al_kind, ep_kind, False)
 
 
 @njit(cache=True)

@@ -491,8 +491,9 @@ def _kernel_call(
     """The compiled loop of a control learner on a TabularMDP, as a KernelCall."""
     term = mdp.terminal_mask
     Q[term] = 0.0  # a terminal state's value is 0; its row is never updated
+    masked = mdp.action_mask is not None
     if mdp.action_mask is not None:
-        Q[~mdp.action_mask] = -np.inf  # never greedy, never explored (see epsilon_greedy)
+        Q[~mdp.action_mask] = -np.inf  # never greedy, never explored (epsilon_greedy_masked)
     assert c.starts is not None
     rng = seed_state(c.rng)
     carry, ep_ret = _new_carry()
@@ -505,13 +506,13 @@ def _kernel_call(
         def dyna(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
             b_s, b_a, b_s2 = buf.reserve(t0 + n)
             return K.dyna_q_kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret, b_s, b_a,
-                                   b_s2, planning_steps)
+                                   b_s2, planning_steps, masked)
 
         return dyna
     kernel = K.q_learning_kernel if algo == "q" else K.sarsa_kernel
 
     def call(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
-        return kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret)
+        return kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret, masked)
 
     return call
 
