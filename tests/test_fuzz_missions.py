@@ -120,10 +120,14 @@ def test_a_fixed_sample_of_every_kind_keeps_the_claim(workdir: Path) -> None:
 @pytest.mark.parametrize("seed", [0, 1])
 def test_too_many_values_is_refused_in_bounded_memory(workdir: Path, seed: int) -> None:
     path = workdir / "many.yaml"
-    path.write_bytes(make("many_values", random.Random(seed)))
+    data = make("many_values", random.Random(seed))
+    path.write_bytes(data)
     out = check_file(path)
     assert out.kind == "rejected", out.detail
-    assert "values" in out.detail or "line" in out.detail
+    if data.count(b", 1") + 1 > 100_000:  # over the limit: refused while reading, with a line
+        assert "more than 100,000 values" in out.detail and "line" in out.detail, out.detail
+    else:  # under it: read, then refused by the field that holds the list
+        assert out.detail.startswith(f"{path}: ") and "Input should be" in out.detail
 
 
 # ---------------------------------------------------------------------- through the CLI

@@ -172,7 +172,7 @@ def _scenario_dir() -> Path:
 
 def bundled_scenarios() -> dict[str, Path]:
     """The thesis experiments shipped with auvplan, by name."""
-    return {p.stem: p for p in sorted(_scenario_dir().glob("*.yaml"))}
+    return {p.stem: p for p in sorted(_scenario_dir().glob("*.yaml"), key=lambda p: p.stem)}
 
 
 def _exists(path: Path) -> bool:
