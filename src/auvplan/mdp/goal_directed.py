@@ -28,6 +28,10 @@ MDPError says so.
 Masked actions (``action_mask``) are never chosen: every maximum is over
 :attr:`TabularMDP.effective_reward`, where they have reward -inf.
 
+Trials, traversals and the component solves run in numba kernels
+(:mod:`auvplan.mdp._goal_kernels`, :mod:`auvplan.mdp._kernels`) over the successor arrays;
+only the set-up and the final greedy policy are numpy.
+
 The result's ``V`` is the full (S,) array: final values on the touched states, the
 heuristic (LRTDP, LAO*) or 0 (topological VI) elsewhere; ``policy`` is the greedy policy on
 the touched states and -1 on the others.
@@ -44,7 +48,8 @@ import scipy.sparse as sp
 import scipy.sparse.csgraph as csgraph
 from numpy.typing import ArrayLike, NDArray
 
-from auvplan.mdp import _kernels
+from auvplan.mdp import _goal_kernels, _kernels
+from auvplan.mdp._rng import seed_state
 from auvplan.mdp.model import MDPError, TabularMDP
 from auvplan.mdp.planners import _check_int, _check_positive, _require_ssp_or_discounted
 
@@ -186,7 +191,7 @@ def _residual_threshold(mdp: TabularMDP, eps: float) -> float:
 
 
 class _Rows:
-    """Vectorised Bellman backups of one state's (A, K) row over the successor arrays."""
+    """The touched flags and Q-row evaluation count of a run, and its greedy policy."""
 
     def __init__(self, mdp: TabularMDP, V: NDArray[np.float64]) -> None:
         self.ns, self.pr = mdp.next_state, mdp.prob
@@ -194,14 +199,6 @@ class _Rows:
         self.V = V
         self.touched = np.zeros(mdp.n_states, dtype=bool)
         self.count = 0
-
-    def q(self, s: int) -> NDArray[np.float64]:
-        self.touched[s] = True
-        self.count += 1
-        return self.rw[s] + self.gamma * (self.pr[s] * self.V[self.ns[s]]).sum(axis=1)
-
-    def successors(self, s: int, a: int) -> NDArray[Any]:
-        return self.ns[s, a][self.pr[s, a] > 0.0]
 
     def policy(self) -> NDArray[np.intp]:
         pol = np.full(self.V.shape[0], -1, dtype=np.intp)
@@ -278,23 +275,12 @@ def lrtdp(
     V = _heuristic(mdp, heuristic)
     rows = _Rows(mdp, V)
     solved = mdp.terminal_mask.copy()
-    trials = 0
-    while not solved[s0] and trials < n_trials_max:
-        trials += 1
-        visited: list[int] = []
-        s = s0
-        while not solved[s] and len(visited) < depth:
-            visited.append(s)
-            q = rows.q(s)
-            a = int(np.argmax(q))
-            V[s] = q[a]
-            cum = np.cumsum(mdp.prob[s, a])
-            k = min(int(np.searchsorted(cum, rng.random() * cum[-1], side="right")),
-                    cum.size - 1)
-            s = int(mdp.next_state[s, a, k])
-        while visited:
-            if not _check_solved(rows, solved, visited.pop(), thr):
-                break
+    rw = np.ascontiguousarray(mdp.effective_reward)
+    trials, evals = _goal_kernels.lrtdp(
+        mdp.next_state, mdp.prob, rw, mdp.gamma, V, solved, rows.touched, s0, thr,
+        n_trials_max, depth, seed_state(rng),
+    )
+    rows.count = int(evals)
     return GoalDirectedResult(
         V=V,
         policy=rows.policy(),
@@ -302,41 +288,10 @@ def lrtdp(
         states_touched=int(rows.touched.sum()),
         touched=rows.touched,
         backups=rows.count,
-        iterations=trials,
+        iterations=int(trials),
         seconds=time.perf_counter() - t0,
         algorithm="lrtdp",
     )
-
-
-def _check_solved(rows: _Rows, solved: NDArray[np.bool_], s: int, thr: float) -> bool:
-    """Bonet & Geffner's CheckSolved: label the greedy envelope of s solved when all its
-    unsolved states have residual <= thr; else back them up in reverse order."""
-    V = rows.V
-    ok = True
-    if solved[s]:
-        return True
-    open_: list[int] = [s]
-    closed: list[int] = []
-    seen = {s}
-    while open_:
-        u = open_.pop()
-        closed.append(u)
-        q = rows.q(u)
-        a = int(np.argmax(q))
-        if abs(q[a] - V[u]) > thr:
-            ok = False
-            continue
-        for t in rows.successors(u, a):
-            t = int(t)
-            if not solved[t] and t not in seen:
-                seen.add(t)
-                open_.append(t)
-    if ok:
-        solved[closed] = True
-    else:
-        for u in reversed(closed):
-            V[u] = rows.q(u).max()
-    return ok
 
 
 # --------------------------------------------------------------------------- LAO*
@@ -362,7 +317,7 @@ def lao_star(
 
     Stopping rule: a traversal that expands nothing, after which every state of the best
     solution graph has Bellman residual |max_a Q(s, a) - V(s)| < r and every greedy
-    successor is expanded or terminal (the graph is closed): r = epsilon (1 - gamma) for
+    successor is in the graph or terminal (the graph is closed): r = epsilon (1 - gamma) for
     gamma < 1, r = epsilon for gamma = 1.
 
     Guarantee (gamma < 1, admissible heuristic): on the solution graph, which is closed
@@ -381,78 +336,23 @@ def lao_star(
     thr = _residual_threshold(mdp, eps)
     V = _heuristic(mdp, heuristic)
     rows = _Rows(mdp, V)
-    term = mdp.terminal_mask
-    expanded = np.zeros(mdp.n_states, dtype=bool)
-    stamp = np.zeros(mdp.n_states, dtype=np.int64)
-    it = 0
-    converged = bool(term[s0])
-    while not converged and it < n_max:
-        it += 1
-        expansions, graph = _traverse(rows, s0, expanded, term, stamp, it)
-        if expansions:
-            continue
-        g = np.asarray(graph, dtype=np.int64)
-        Q = rows.rw[g] + rows.gamma * np.einsum("sak,sak->sa", rows.pr[g], V[rows.ns[g]])
-        rows.count += g.size
-        if float(np.max(np.abs(Q.max(axis=1) - V[g]))) >= thr:
-            continue
-        best = np.argmax(Q, axis=1)
-        succ = rows.ns[g, best][rows.pr[g, best] > 0.0]
-        converged = bool(np.all(expanded[succ] | term[succ]))
+    rw = np.ascontiguousarray(mdp.effective_reward)
+    it, evals, converged = _goal_kernels.ilao(
+        mdp.next_state, mdp.prob, rw, mdp.gamma, V, mdp.terminal_mask, rows.touched, s0, thr,
+        n_max,
+    )
+    rows.count = int(evals)
     return GoalDirectedResult(
         V=V,
         policy=rows.policy(),
-        converged=converged,
+        converged=bool(converged),
         states_touched=int(rows.touched.sum()),
         touched=rows.touched,
         backups=rows.count,
-        iterations=it,
+        iterations=int(it),
         seconds=time.perf_counter() - t0,
         algorithm="lao_star",
     )
-
-
-def _traverse(
-    rows: _Rows,
-    s0: int,
-    expanded: NDArray[np.bool_],
-    term: NDArray[np.bool_],
-    stamp: NDArray[np.int64],
-    it: int,
-) -> tuple[int, list[int]]:
-    """One ILAO* pass: iterative depth-first traversal of the best partial solution graph
-    with expansion of its tips and postorder backups. Returns (expansions, the
-    non-terminal states visited)."""
-    V = rows.V
-    expansions = 0
-    graph: list[int] = []
-    stamp[s0] = it
-    stack: list[tuple[int, list[int]]] = []
-
-    def enter(s: int) -> None:
-        nonlocal expansions
-        if not expanded[s]:
-            expanded[s] = True
-            expansions += 1
-            stack.append((s, []))  # a tip: backed up, not descended into
-            return
-        a = int(np.argmax(rows.q(s)))
-        kids = [int(t) for t in rows.successors(s, a) if stamp[t] != it and not term[t]]
-        for t in kids:
-            stamp[t] = it
-        stack.append((s, kids))
-
-    enter(s0)
-    while stack:
-        s, kids = stack[-1]
-        if kids:
-            t = kids.pop()
-            enter(t)
-            continue
-        stack.pop()
-        graph.append(s)
-        V[s] = rows.q(s).max()
-    return expansions, graph
 
 
 # --------------------------------------------------------------------------- topological VI
