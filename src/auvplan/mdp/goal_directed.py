@@ -231,11 +231,11 @@ def lrtdp(
         V(s) <- max_a [ R(s, a) + gamma sum_s' T(s, a, s') V(s') ],
 
     and sampling the next state from T(s, a, .), until it reaches a state labelled solved
-    (terminal states are) or ``max_depth`` steps (None: 10 S). Then CheckSolved runs on the
-    trial's states, last first: from s it searches the states reachable by greedy actions
-    that are not yet solved; if every one has residual |max_a Q(s, a) - V(s)| <= r they are
-    all labelled solved, else they are backed up (in reverse order) and the trial's
-    remaining states are left for the next trial.
+    (terminal states are) or ``max_depth`` steps (None: min(10 S, 10^5)). Then CheckSolved
+    runs on the trial's states, last first: from s it searches the states reachable by
+    greedy actions that are not yet solved; if every one has residual
+    |max_a Q(s, a) - V(s)| <= r they are all labelled solved, else they are backed up (in
+    reverse order) and the trial's remaining states are left for the next trial.
 
     Stopping rule: ``start`` is labelled solved, with r = epsilon (1 - gamma) for gamma < 1
     and r = epsilon for gamma = 1.
@@ -257,14 +257,19 @@ def lrtdp(
     epsilon : > 0, as in the stopping rule.
     seed : int or numpy Generator for the successor sampling; same seed, same result.
     max_trials : cap on trials, >= 1.
-    max_depth : cap on a trial's length, >= 1 (None: 10 S).
+    max_depth : cap on a trial's length, >= 1 (None: min(10 S, 10^5); the trial buffer
+        holds max_depth states). A cut trial only delays labelling, it changes no guarantee.
     """
     t0 = time.perf_counter()
     s0 = _check_start(mdp, start)
     _check_problem(mdp, s0, "lrtdp")
     eps = _check_positive(epsilon, "epsilon")
     n_trials_max = _check_int(max_trials, "max_trials", 1)
-    depth = 10 * mdp.n_states if max_depth is None else _check_int(max_depth, "max_depth", 1)
+    depth = (
+        min(10 * mdp.n_states, 100_000)
+        if max_depth is None
+        else _check_int(max_depth, "max_depth", 1)
+    )
     if isinstance(seed, np.random.Generator):
         rng = seed
     elif isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
