@@ -24,6 +24,7 @@ import typer
 
 from auvplan import __version__
 from auvplan.campaign.cli import campaign_app
+from auvplan.cli_errors import EXIT_USAGE, error, user_errors
 from auvplan.errors import AuvplanError
 from auvplan.ros import cli as ros_cli
 
@@ -45,23 +46,9 @@ app = typer.Typer(
 
 EXIT_OK = 0
 EXIT_MISSION = 1
-EXIT_USAGE = 2
 
 
 # ---------------------------------------------------------------------- helpers
-def _error(message: str) -> None:
-    sys.stderr.write(f"auvplan: error: {message}\n")
-    sys.stderr.flush()
-
-
-@contextlib.contextmanager
-def _user_errors() -> Iterator[None]:
-    """Turn an AuvplanError into its message on stderr and exit code 2."""
-    try:
-        yield
-    except AuvplanError as exc:
-        _error(str(exc))
-        raise typer.Exit(EXIT_USAGE) from None
 
 
 def _console(stderr: bool = False) -> Console:
@@ -120,6 +107,19 @@ def _root(
 
 
 # ---------------------------------------------------------------------- run
+McapOption = Annotated[
+    Path | None,
+    typer.Option("--mcap", metavar="FILE", help="Write the run as an MCAP file for Foxglove."),
+]
+Rosbag2Option = Annotated[
+    Path | None,
+    typer.Option("--rosbag2", metavar="DIR", help="Write the run as a ROS 2 bag (MCAP)."),
+]
+Rosbag1Option = Annotated[
+    Path | None, typer.Option("--rosbag1", metavar="FILE", help="Write the run as a ROS 1 bag.")
+]
+
+
 @app.command()
 def run(
     mission: Annotated[
@@ -159,10 +159,7 @@ def run(
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")
     ] = False,
-    mcap: Annotated[
-        Path | None,
-        typer.Option("--mcap", metavar="FILE", help="Write the run as an MCAP file for Foxglove."),
-    ] = None,
+    mcap: McapOption = None,
     live: Annotated[
         bool,
         typer.Option(
@@ -183,14 +180,8 @@ def run(
             help="--live: publish at FACTOR times real time (default: full speed).",
         ),
     ] = None,
-    rosbag2: Annotated[
-        Path | None,
-        typer.Option("--rosbag2", metavar="DIR", help="Write the run as a ROS 2 bag (MCAP)."),
-    ] = None,
-    rosbag1: Annotated[
-        Path | None,
-        typer.Option("--rosbag1", metavar="FILE", help="Write the run as a ROS 1 bag."),
-    ] = None,
+    rosbag2: Rosbag2Option = None,
+    rosbag1: Rosbag1Option = None,
 ) -> None:
     """Run one mission and report how it went.
 
@@ -198,7 +189,7 @@ def run(
     """
     server = None
     try:
-        with _user_errors():
+        with user_errors():
             from auvplan.mission.mission import load_mission
 
             if out is not None:
@@ -468,7 +459,7 @@ def demo(
     from auvplan.demo import count_runs, run_demo
 
     show = not quiet and sys.stdout.isatty()
-    with _user_errors():
+    with user_errors():
         if mcap:
             from auvplan.export.outputs import require
 
@@ -582,18 +573,9 @@ def export_log(
             show_default=False,
         ),
     ],
-    mcap: Annotated[
-        Path | None,
-        typer.Option("--mcap", metavar="FILE", help="Write the run as an MCAP file for Foxglove."),
-    ] = None,
-    rosbag2: Annotated[
-        Path | None,
-        typer.Option("--rosbag2", metavar="DIR", help="Write the run as a ROS 2 bag (MCAP)."),
-    ] = None,
-    rosbag1: Annotated[
-        Path | None,
-        typer.Option("--rosbag1", metavar="FILE", help="Write the run as a ROS 1 bag."),
-    ] = None,
+    mcap: McapOption = None,
+    rosbag2: Rosbag2Option = None,
+    rosbag1: Rosbag1Option = None,
     mission: Annotated[
         str | None,
         typer.Option(
@@ -609,7 +591,7 @@ def export_log(
 
     Exit code: 0 written, 2 user error.
     """
-    with _user_errors():
+    with user_errors():
         from auvplan.export.outputs import Outputs, scene_params
 
         outputs = Outputs(mcap, rosbag2, rosbag1)
@@ -670,7 +652,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     try:
         app(args=list(argv) if argv is not None else None, prog_name="auvplan")
     except AuvplanError as exc:  # a user error that escaped a command
-        _error(str(exc))
+        error(str(exc))
         sys.exit(EXIT_USAGE)
 
 

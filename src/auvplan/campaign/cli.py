@@ -13,16 +13,14 @@ matplotlib) are imported inside the commands. The reference is docs/campaigns.md
 
 from __future__ import annotations
 
-import contextlib
 import json
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from auvplan.errors import AuvplanError
+from auvplan.cli_errors import error, user_errors
 
 if TYPE_CHECKING:  # pragma: no cover
     from auvplan.campaign.engine import CampaignSummary
@@ -38,21 +36,9 @@ campaign_app = typer.Typer(
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
-EXIT_OK, EXIT_RUNS_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_RUNS_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
 
-def _error(message: str) -> None:
-    sys.stderr.write(f"auvplan: error: {message}\n")
-    sys.stderr.flush()
-
-
-@contextlib.contextmanager
-def _user_errors() -> Iterator[None]:
-    try:
-        yield
-    except AuvplanError as exc:
-        _error(str(exc))
-        raise typer.Exit(EXIT_USAGE) from None
 
 
 def _isatty(stream: Any) -> bool:
@@ -193,7 +179,7 @@ def run_command(
     Exit code: 0 every run of the campaign is stored without an error, 1 some are stored
     with an error, 2 user error, 130 interrupted (the store keeps every finished run).
     """
-    with _user_errors():
+    with user_errors():
         from auvplan.campaign.spec import CampaignError, load_campaign
 
         if address is not None and inline:
@@ -222,7 +208,7 @@ def run_command(
         except KeyboardInterrupt:
             if bar is not None:
                 bar.stop()
-            _error("interrupted: the runs finished so far are stored; run again to resume")
+            error("interrupted: the runs finished so far are stored; run again to resume")
             raise typer.Exit(EXIT_INTERRUPTED) from None
         finally:
             if bar is not None:
@@ -322,7 +308,7 @@ def report_command(
 
     Exit code: 0 written, 2 user error.
     """
-    with _user_errors():
+    with user_errors():
         from auvplan.campaign.report import write_report
 
         files = write_report(store, out, by or (), formats or (), campaign or ())
