@@ -243,6 +243,8 @@ def test_an_invalid_mission_file_is_named(tmp_path: Path) -> None:
         (["--store", "{d}/text.sqlite"], "is not an auvplan campaign store"),
         (["--store", "{d}/s.sqlite", "--inline", "--address", "auto"], "--inline and --address"),
         (["--store", "{d}/s.sqlite", "--address", " "], "--address: empty"),
+        (["--store", "{d}/s.sqlite", "--address", "nohost"], "is not auto, host:port or ray://"),
+        (["--store", "{d}/s.sqlite", "--address", "127.0.0.1:1"], "nothing answers at 127.0.0.1:1"),
     ],
 )
 def test_option_errors(tmp_path: Path, args: list[str], expected: str) -> None:

@@ -348,3 +348,63 @@ def test_report_of_a_missing_or_empty_store(tmp_path: Path) -> None:
         app, ["campaign", "report", str(tmp_path / "empty.sqlite"), "--out", str(tmp_path / "o")]
     )
     assert res.exit_code == 2 and "holds no runs yet" in res.stderr
+
+
+def test_sigterm_ends_the_driver_as_ctrl_c_does(tmp_path: Path) -> None:
+    """SIGTERM mid-campaign: exit 130, the finished runs stored, the campaign marked
+    interrupted, an intact store; the same command then resumes."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    spec = write_spec(
+        tmp_path, {"name": "term", "missions": ["whale-p25"], "seeds": {"from": 0, "to": 39}}
+    )
+    store = tmp_path / "term.sqlite"
+    cmd = [
+        sys.executable,
+        "-c",
+        "from auvplan.cli import main; main()",
+        "campaign",
+        "run",
+        str(spec),
+        "--store",
+        str(store),
+        "--inline",
+        "--quiet",
+    ]
+    driver = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+
+    def stored() -> int:
+        if not store.exists():
+            return 0
+        try:
+            con = sqlite3.connect(store, timeout=5)
+            try:
+                return int(con.execute("SELECT count(*) FROM runs").fetchone()[0])
+            finally:
+                con.close()
+        except sqlite3.Error:
+            return 0
+
+    deadline = time.monotonic() + 120
+    while stored() < 3:
+        assert driver.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    os.kill(driver.pid, signal.SIGTERM)
+    _, err = driver.communicate(timeout=60)
+    assert driver.returncode == 130, err
+    assert "interrupted: the runs finished so far are stored" in err
+    assert "Traceback" not in err
+    with Store(store) as db:
+        assert db.integrity() == "ok"
+        done = db.count()
+        assert 3 <= done < 40
+        assert [c["status"] for c in db.campaigns()] == ["interrupted"]
+    resumed = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    with Store(store) as db:
+        assert db.count() == 40
+        assert db.campaigns()[1]["runs_skipped"] == done

@@ -39,8 +39,6 @@ campaign_app = typer.Typer(
 EXIT_OK, EXIT_RUNS_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
 
-
-
 def _isatty(stream: Any) -> bool:
     try:
         return bool(stream.isatty())
@@ -190,9 +188,19 @@ def run_command(
         if dry_run:
             _dry_run(loaded, store, json_output)
             return
-        from auvplan.campaign.engine import InlineEngine, RayEngine, run_campaign
+        from auvplan.campaign.engine import (
+            InlineEngine,
+            RayEngine,
+            run_campaign,
+            sigterm_interrupts,
+        )
 
-        engine: Any = InlineEngine() if inline else RayEngine(address=address, workers=workers)
+        sigterm_interrupts()  # SIGTERM ends the driver as Ctrl-C does
+        engine: Any = (
+            InlineEngine()
+            if inline
+            else RayEngine(address=address, workers=workers, interrupt_on_sigterm=True)
+        )
         show = not quiet and not json_output and _isatty(sys.stdout)
         bar = _Bar() if show else None
         try:
@@ -302,9 +310,11 @@ def report_command(
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing.")] = False,
 ) -> None:
-    """Tables (success rate with its Wilson 95 % interval, energy with its 95 % interval,
-    replans, latency percentiles) grouped by any field, figures, report.md, report.json,
-    report.html; the runs table as CSV or Parquet.
+    """Write the report of a campaign store: tables, figures, md, json, html.
+
+    Tables grouped by any field (success rate with its Wilson 95 % interval, energy with
+    its 95 % interval, replans, latency percentiles), figures, report.md, report.json,
+    report.html; with --format, the runs table as CSV or Parquet.
 
     Exit code: 0 written, 2 user error.
     """

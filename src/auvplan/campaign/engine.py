@@ -74,6 +74,29 @@ def is_loopback(address: str | None) -> bool:
     return host in ("localhost", "::1") or host.startswith("127.")
 
 
+def probe_address(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast, with a user error, when nothing listens at a `host:port` or
+    `ray://host:port` address (Ray itself would retry for minutes); `auto` is Ray's."""
+    import socket
+
+    if address == "auto":
+        return
+    target = address.split("://", 1)[-1]
+    host, sep, port = target.rpartition(":")
+    host = host.strip("[]")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise CampaignError(f"--address: {address!r} is not auto, host:port or ray://host:port")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise CampaignError(
+            f"--address: nothing answers at {host}:{port} ({reason}); is the Ray head "
+            "running (`ray start --head`)?"
+        ) from None
+
+
 def ray_environment(address: str | None) -> None:
     """Set the environment Ray reads when it is imported: no usage statistics; and, for a
     local Ray (`address` None) or a cluster on the loopback, loopback addresses only."""
@@ -168,6 +191,21 @@ class _Pending:
     submitted: float
 
 
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def sigterm_interrupts() -> None:
+    """Make SIGTERM raise KeyboardInterrupt in this process's main thread (so that a
+    driver stopped by SIGTERM ends as one stopped by Ctrl-C: the runs finished are stored,
+    the campaign's row says interrupted)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_interrupt)
+
+
 def init_local_ray(workers: int, temp_dir: str | None = None) -> None:
     """Start a local Ray in this process: `workers` CPUs, no dashboard, loopback only,
     a small object store, worker output not copied to this terminal."""
@@ -195,7 +233,9 @@ class RayEngine:
 
     `workers`: runs at a time (a local Ray gets that many CPUs; default: this machine's
     cores, or the cluster's CPUs); `hard_grace_s`: how long past twice the time limit a run
-    may go before its worker is killed (the time limit itself is enforced in the worker)."""
+    may go before its worker is killed (the time limit itself is enforced in the worker);
+    `interrupt_on_sigterm`: once Ray is up, SIGTERM raises KeyboardInterrupt in the driver
+    (as Ctrl-C does) instead of Ray's handler (the command line's choice)."""
 
     name = "ray"
 
@@ -206,6 +246,7 @@ class RayEngine:
         temp_dir: str | None = None,
         warm: bool = True,
         hard_grace_s: float = HARD_LIMIT_GRACE_S,
+        interrupt_on_sigterm: bool = False,
     ) -> None:
         if workers is not None and workers < 1:
             raise CampaignError(f"--workers: must be >= 1 (got {workers})")
@@ -215,6 +256,7 @@ class RayEngine:
         self.temp_dir = temp_dir
         self.warm = warm
         self.hard_grace_s = hard_grace_s
+        self.interrupt_on_sigterm = interrupt_on_sigterm
         self.cluster: str | None = None
         self.ray_version: str | None = None
         self.warm_up_s: list[float] = []
@@ -239,6 +281,7 @@ class RayEngine:
             init_local_ray(self.workers, self.temp_dir)
             self._owns_ray = True
         else:
+            probe_address(self.address)
             try:
                 ray.init(
                     address=self.address,
@@ -252,6 +295,8 @@ class RayEngine:
                 ) from None
             self._owns_ray = True
         self._started = True
+        if self.interrupt_on_sigterm:
+            sigterm_interrupts()
         try:
             self.cluster = str(ray.get_runtime_context().gcs_address)
         except Exception:  # Ray Client has no GCS address in its context

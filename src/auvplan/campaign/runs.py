@@ -263,12 +263,27 @@ def execute_run(
         row = row_from_log(run, data, wall)
         blob = encode_log(data) if store_log else None
         return RunResult(row, blob, log if keep_log else None)
-    except RunTimeout:
-        assert timeout_s is not None
-        return RunResult(error_row(run, timeout_message(timeout_s), None, time.perf_counter() - t0))
-    except KeyboardInterrupt:
-        raise
     except BaseException as exc:  # a failing run is a row, never the campaign's end
         wall = time.perf_counter() - t0
+        cause = _signalled(exc)
+        if isinstance(cause, KeyboardInterrupt):  # Ctrl-C, SIGTERM, Ray's cancel: stop
+            raise cause from None
+        if isinstance(cause, RunTimeout):
+            assert timeout_s is not None
+            return RunResult(error_row(run, timeout_message(timeout_s), None, wall))
         text = f"{type(exc).__name__}: {exc}".strip()
         return RunResult(error_row(run, text, traceback.format_exc(), wall))
+
+
+def _signalled(exc: BaseException) -> BaseException | None:
+    """The KeyboardInterrupt or RunTimeout behind `exc`, if any: a signal that arrives in
+    compiled code surfaces as the compiled function's SystemError, with the interrupt as
+    its context."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt | RunTimeout):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
