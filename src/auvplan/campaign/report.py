@@ -453,7 +453,7 @@ def _campaign_lines(camps: Sequence[Mapping[str, Any]]) -> list[list[str]]:
             str(c.get("name")),
             str(c.get("spec_hash"))[:12],
             str(c.get("engine")),
-            str(c.get("address") or "local"),
+            str(c.get("address") or ("local" if c.get("engine") == "ray" else "in process")),
             str(c.get("cluster") or "–"),
             str(c.get("workers")),
             str(c.get("status")),
