@@ -11,13 +11,13 @@ import pytest
 from typer.testing import CliRunner
 
 from auvplan import demo as demo_mod
+from auvplan.campaign.stats import whale_statistics
 from auvplan.report import atomic_path, atomic_write_text
 from auvplan.report.figures import count_replans, plot_energy, plot_run, plot_side_by_side
 from auvplan.report.summary import (
     ScenarioResult,
     matches,
     summary_table,
-    whale_statistics,
     write_summary_json,
     write_summary_md,
 )
@@ -211,7 +211,8 @@ def test_summary_table_rows(pipeline_log: RunLog, whale_log: RunLog) -> None:
 
 def test_write_summary_json_and_md(tmp_path: Path, pipeline_log: RunLog, whale_log: RunLog) -> None:
     results = results_for(pipeline_log, whale_log)
-    stats = [whale_statistics("tiny-whale", [whale_log, tiny_run(TINY_WHALE, seed=5)])]
+    logs = [whale_log, tiny_run(TINY_WHALE, seed=5)]
+    stats = [whale_statistics("tiny-whale", [log.to_dict() for log in logs])]
     js = write_summary_json(results, tmp_path / "summary.json", stats)
     md = write_summary_md(results, tmp_path / "summary.md", stats)
     doc = json.loads(js.read_text())
@@ -229,7 +230,7 @@ def test_write_summary_json_and_md(tmp_path: Path, pipeline_log: RunLog, whale_l
 
 def test_whale_statistics(whale_log: RunLog) -> None:
     logs = [whale_log, tiny_run(TINY_WHALE, seed=4)]
-    s = whale_statistics("tiny-whale", logs)
+    s = whale_statistics("tiny-whale", [log.to_dict() for log in logs])
     assert s["runs"] == 2 and s["seeds"] == sorted(log.seed for log in logs)
     for k in ("returned_to_start_rate", "completed_rate", "perceived_rate"):
         assert 0.0 <= s[k] <= 1.0

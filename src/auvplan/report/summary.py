@@ -27,7 +27,6 @@ __all__ = [
     "matches",
     "summary_document",
     "summary_table",
-    "whale_statistics",
     "write_summary_json",
     "write_summary_md",
 ]
@@ -104,36 +103,6 @@ def summary_table(results: Sequence[ScenarioResult]) -> list[dict[str, Any]]:
 
 def _describe(expected: Mapping[str, Any]) -> str:
     return ", ".join(f"{k} = {v}" for k, v in expected.items())
-
-
-def _mean(values: Sequence[float]) -> float | None:
-    return round(sum(values) / len(values), 3) if values else None
-
-
-def whale_statistics(scenario: str, logs: Sequence[RunLog]) -> dict[str, Any]:
-    """Statistics of one whale scenario over several seeds (the thesis pattern is one of
-    rates: how often the track is lost and the vehicle returns, how late the whale is seen).
-    """
-    whales = [log.whale or {} for log in logs]
-    first = [w["first_perceived_step"] for w in whales if w.get("first_perceived_step") is not None]
-    tracking = [w.get("tracking_steps") or 0 for w in whales]
-    n = len(logs)
-
-    def rate(k: int) -> float | None:
-        return round(k / n, 4) if n else None
-
-    return {
-        "scenario": scenario,
-        "runs": n,
-        "seeds": sorted(log.seed for log in logs),
-        "completed_rate": rate(sum(log.outcome == "completed" for log in logs)),
-        "perceived_rate": rate(len(first)),
-        "returned_to_start_rate": rate(sum(bool(w.get("returned_to_start")) for w in whales)),
-        "mean_first_perceived_step": _mean(first),
-        "mean_tracking_steps": _mean(tracking),
-        "min_tracking_steps": min(tracking) if tracking else None,
-        "max_tracking_steps": max(tracking) if tracking else None,
-    }
 
 
 def summary_document(
