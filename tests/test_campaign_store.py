@@ -21,7 +21,6 @@ from auvplan.campaign.spec import CampaignError, load_campaign, make_run
 from auvplan.campaign.stats import group_stats, mean_ci, percentiles, whale_statistics, wilson
 from auvplan.campaign.store import COLUMN_NAMES, Store
 from auvplan.cli import app
-from auvplan.report.summary import whale_statistics as whale_statistics_of_logs
 
 runner = CliRunner()
 
@@ -230,8 +229,8 @@ def test_whale_statistics_from_rows_equal_those_from_logs() -> None:
     runs = [make_run("whale-p25", seed=s, label=str(s)) for s in range(4)]
     results = list(execute(runs, InlineEngine(), keep_log=True))
     from_rows = whale_statistics("whale-p25", [r.row for r in results])
-    from_logs = whale_statistics_of_logs("whale-p25", [r.log for r in results if r.log])
-    assert {k: from_rows[k] for k in from_logs} == from_logs
+    from_logs = whale_statistics("whale-p25", [r.log.to_dict() for r in results if r.log])
+    assert from_rows == from_logs  # the stored rows carry the logs' figures exactly
     assert from_rows["returned_to_start_rate_ci95"][0] <= from_rows["returned_to_start_rate"]
 
 
