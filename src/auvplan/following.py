@@ -166,13 +166,13 @@ class BeliefFollower(WhaleFollower):
         if self.tracking_steps >= int(getattr(m, "follow_steps", 10**9)):
             return None
         t0 = time.perf_counter()
-        action = self._plan(belief, vehicle)
+        action = self._plan(belief, vehicle, step)
         self.planning_s.append(time.perf_counter() - t0)
         return Decision(self._guard(vehicle, action, belief.cell()), prim.describe())
 
-    def _plan(self, belief: Any, vehicle: VehicleState) -> int:
+    def _plan(self, belief: Any, vehicle: VehicleState, step: int) -> int:
         if self.models is None:
-            self.models = course_models(self.mission, self.adapter.spec, self.adapter.seed, 0)
+            self.models = course_models(self.mission, self.adapter.spec, self.adapter.seed, step)
             self.record(self.models.record)  # type: ignore[operator]
         if self.settings.planner == "pomcp":
             return pomcp_action(
