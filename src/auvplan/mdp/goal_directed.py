@@ -51,7 +51,12 @@ from numpy.typing import ArrayLike, NDArray
 from auvplan.mdp import _goal_kernels, _kernels
 from auvplan.mdp._rng import seed_state
 from auvplan.mdp.model import MDPError, TabularMDP
-from auvplan.mdp.planners import _check_int, _check_positive, _require_ssp_or_discounted
+from auvplan.mdp.planners import (
+    _check_int,
+    _check_positive,
+    _check_values,
+    _require_ssp_or_discounted,
+)
 
 __all__ = ["GoalDirectedResult", "lao_star", "lrtdp", "topological_value_iteration"]
 
@@ -170,15 +175,7 @@ def _heuristic(mdp: TabularMDP, heuristic: ArrayLike | None) -> NDArray[np.float
                 "on V* of shape (S,)"
             )
     else:
-        try:
-            h = np.array(heuristic, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise MDPError(f"heuristic must be a float array of shape ({mdp.n_states},)") from exc
-        if h.shape != (mdp.n_states,):
-            raise MDPError(f"heuristic must have shape ({mdp.n_states},), got {h.shape}")
-        if not np.isfinite(h).all():
-            s = int(np.argmax(~np.isfinite(h)))
-            raise MDPError(f"heuristic[{s}] = {h[s]} is not finite")
+        h = _check_values(mdp, heuristic, "heuristic")  # a checked copy
     h[term] = 0.0
     return h
 
