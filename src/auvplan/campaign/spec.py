@@ -47,6 +47,7 @@ from auvplan.mission.schema import (
     _show,
     _yaml_message,
     parse_mission,
+    require_mapping,
 )
 
 __all__ = [
@@ -317,11 +318,7 @@ def _format_errors(err: ValidationError, data: Mapping[str, Any], source: str) -
 
 def parse_campaign(data: Any, source: str = "campaign") -> CampaignSpec:
     """Validate a campaign spec given as plain data (a dict from YAML)."""
-    if data is None:
-        raise CampaignError(f"{source}: the campaign spec is empty")
-    if not isinstance(data, dict):
-        kind = "a list" if isinstance(data, list) else f"a single value ({_show(data)})"
-        raise CampaignError(f"{source}: a campaign spec must be a mapping of fields, got {kind}")
+    require_mapping(data, source, "campaign spec", CampaignError)
     try:
         spec = CampaignSpec.model_validate(data)
     except ValidationError as err:

@@ -556,13 +556,19 @@ _UNION_TAGS = {
 }
 
 
-def parse_mission(data: Any, source: str = "mission") -> MissionFile:
-    """Validate a mission given as plain data (a dict from YAML)."""
+def require_mapping(data: Any, source: str, what: str, error: type[AuvplanError]) -> None:
+    """A YAML document must be a mapping of fields: raise `error` naming `what` (e.g.
+    "mission file") when it is empty or a list or a single value."""
     if data is None:
-        raise MissionError(f"{source}: the mission file is empty")
+        raise error(f"{source}: the {what} is empty")
     if not isinstance(data, dict):
         kind = "a list" if isinstance(data, list) else f"a single value ({_show(data)})"
-        raise MissionError(f"{source}: a mission file must be a mapping of fields, got {kind}")
+        raise error(f"{source}: a {what} must be a mapping of fields, got {kind}")
+
+
+def parse_mission(data: Any, source: str = "mission") -> MissionFile:
+    """Validate a mission given as plain data (a dict from YAML)."""
+    require_mapping(data, source, "mission file", MissionError)
     try:
         mission = MissionFile.model_validate(data)
     except ValidationError as err:
