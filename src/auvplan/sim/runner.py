@@ -139,7 +139,7 @@ class Simulation:
         if sonar is not None and v.has("imaging_sonar"):
             seen = sonar.detect(v.cell, self.truth.blocked)
             fresh = sorted(c for c in seen if c not in self.model.blocked)
-            new = self.model.add_blocked(seen)
+            new = self.model.add_blocked(fresh)
             if new:
                 self.log.events.append(
                     EventRecord(
