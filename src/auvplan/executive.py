@@ -78,8 +78,6 @@ def _targets(prim: Primitive, cell: Cell, mission: Mission) -> list[Cell]:
         return [(int(p["x"]), int(p["y"]), cell[2])]  # type: ignore[call-overload]
     if prim.name == "depth":
         return [(cell[0], cell[1], int(p["z"]))]  # type: ignore[call-overload]
-    if prim.name in ("surface", "emergencySurface"):
-        return [(cell[0], cell[1], 0)]
     if prim.name == "trackPipeline" and mission.pipeline is not None:
         cells = mission.pipeline.cells
         end = p.get("to_index")
@@ -367,6 +365,8 @@ class Executive:
             return f"capability check failed for {prim.describe()}: {', '.join(missing)} failed"
         if prim.name not in INSTANT and vehicle.mode == Mode.OFF:
             return f"capability check failed for {prim.describe()}: vehicle not initialized"
+        if prim.name in SURFACING:  # the energy check never stops the way up
+            return None
         steps = (
             prim.steps
             if prim.steps is not None
@@ -375,7 +375,7 @@ class Executive:
         need = self._energy(steps, vehicle) + self.mission.reserve_wh
         end_depth = steps[-1].cell[2] if steps else vehicle.cell[2]
         need += self.mission.energy.surface_energy(end_depth)
-        if prim.name != "surface" and need > vehicle.battery_wh:
+        if need > vehicle.battery_wh:
             return (
                 f"capability check failed for {prim.describe()}: needs {need:.1f} Wh with "
                 f"surfacing and reserve, {vehicle.battery_wh:.1f} Wh left"
@@ -384,7 +384,7 @@ class Executive:
 
     def _battery_short(self, prim: Primitive, vehicle: VehicleState) -> str | None:
         """The battery part of the capability check, for the rest of a running primitive."""
-        if prim.name in ("surface", "emergencySurface"):
+        if prim.name in SURFACING:
             return None
         rest = self._steps[self._cursor - 1 :]
         need = self._energy(rest, vehicle) + self.mission.reserve_wh
