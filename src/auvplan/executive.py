@@ -21,9 +21,10 @@ from auvplan.adapter.adapter import MissionAdapter, ReplanResult
 from auvplan.adapter.pipeline import advance_phase
 from auvplan.adapter.record import ReplanRecord
 from auvplan.control.surfacing import SurfaceGuide
-from auvplan.following import Decision, evade, make_tracker, nominal_cell
+from auvplan.following import Decision, evade, nominal_cell
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Plan, PlannedStep, Primitive, steer, steer_heading
+from auvplan.trackers import make_tracker
 from auvplan.vehicle import Mode, VehicleState
 from auvplan.world.grid import (
     HEADING_NAMES,
@@ -275,8 +276,10 @@ class Executive:
     def _next_step(
         self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int
     ) -> Decision | None:
-        if prim.name in ("waitForTarget", "followTarget"):
-            return self.whale.step(prim, vehicle, model, step, self._taken_inc())
+        if prim.name == "waitForTarget":
+            return self.whale.wait(prim, model, self._taken_inc())
+        if prim.name == "followTarget":
+            return self.whale.follow(prim, vehicle, model, step)
         if prim.name in SURFACING:
             return self._surface_step(prim, vehicle, model)
         if prim.closed_loop:

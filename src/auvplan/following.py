@@ -1,30 +1,23 @@
-"""The whale-following primitives (thesis 5.3): waitForTarget and followTarget, with the
-two trackers a mission can choose (`mission.tracker`), and the decision type the executive
-acts on.
+"""The whale-following primitives (thesis 5.3): waitForTarget and followTarget with the
+thesis tracker, and the decision type the executive acts on.
 
 - thesis (WhaleFollower): the last sightings (WorldModel.whale); the track is lost after
   `track_timeout` steps unseen; the follow policy is the relative whale MDP solved for the
   estimated course, re-solved when the estimate changes.
-- belief (BeliefFollower): the particle filter of the world model (WorldModel.whale_belief);
-  the follow action is planned on the belief (adapter/belief_tracking.py: QMDP or POMCP);
-  the vehicle gives up and returns to the start when the belief's spread exceeds
-  `belief.spread_limit` cells, or after `follow_steps` steps of following.
+- belief (following_belief.BeliefFollower): planned on the world model's particle filter.
 
-Both stay inside the mission area and never move within SAFETY_RADIUS of where the whale is
-predicted (thesis: last sighting and velocity; belief: the mean's cell).
+Both trackers (registry: trackers.py) stay inside the mission area and never move within
+SAFETY_RADIUS of where the whale is predicted (thesis: last sighting and velocity; belief:
+the mean's cell).
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter
-from auvplan.adapter.belief_tracking import CourseModels, course_models, pomcp_action, qmdp_action
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import PlannedStep, Primitive
 from auvplan.vehicle import VehicleState
@@ -42,7 +35,6 @@ class Decision:
     primitive: str
     expected: PlannedStep | None = None
     end: bool = False
-
 
 
 def nominal_cell(cell: Cell, heading: int, action: int) -> Cell:
@@ -84,18 +76,24 @@ class WhaleFollower:
         self.lost_step: int | None = None
         self.failure: str | None = None
 
-    def step(
-        self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int, taken: int
-    ) -> Decision | None:
+    def wait(self, prim: Primitive, model: WorldModel, taken: int) -> Decision | None:
+        """waitForTarget: hover until the whale is perceived (None: it is); fail after the
+        primitive's `steps` (else the mission's wait_timeout)."""
+        if model.whale is not None:
+            return None
         m = self.mission.spec.mission
-        if prim.name == "waitForTarget":
-            if model.whale is not None:
-                return None
-            limit = prim.params.get("steps") or getattr(m, "wait_timeout", 80)
-            if taken > int(limit):  # type: ignore[call-overload]
-                self.failure = f"the whale did not come into the camera's view in {taken - 1} steps"
-                return Decision(None, prim.describe())
-            return Decision(int(SimpleAction.HOVER), prim.describe())
+        limit = prim.params.get("steps") or getattr(m, "wait_timeout", 80)
+        if taken > int(limit):  # type: ignore[call-overload]
+            self.failure = f"the whale did not come into the camera's view in {taken - 1} steps"
+            return Decision(None, prim.describe())
+        return Decision(int(SimpleAction.HOVER), prim.describe())
+
+    def follow(
+        self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int
+    ) -> Decision | None:
+        """followTarget: one step of the relative policy (None: the track is lost, after
+        `track_timeout` steps unseen, or `follow_steps` are done)."""
+        m = self.mission.spec.mission
         track = model.whale
         timeout = int(getattr(m, "track_timeout", 8))
         if track is None or step - track.step > timeout:
@@ -139,67 +137,3 @@ class WhaleFollower:
         if not inside or chebyshev(nxt, whale) <= SAFETY_RADIUS:
             return int(SimpleAction.HOVER)
         return a
-
-
-class BeliefFollower(WhaleFollower):
-    """followTarget on the belief: plan each step on the particle filter; give up when its
-    spread exceeds `belief.spread_limit` (module docstring). waitForTarget is the thesis's."""
-
-    def __init__(self, mission: Mission, adapter: MissionAdapter, record: object) -> None:
-        super().__init__(mission, adapter, record)
-        self.settings = mission.spec.mission.belief  # type: ignore[union-attr]
-        self.models: CourseModels | None = None
-        self.rng = np.random.default_rng(adapter.seed + 7_919)
-        self.planning_s: list[float] = []
-
-    def step(
-        self, prim: Primitive, vehicle: VehicleState, model: WorldModel, step: int, taken: int
-    ) -> Decision | None:
-        if prim.name == "waitForTarget":
-            return super().step(prim, vehicle, model, step, taken)
-        belief = model.whale_belief
-        m = self.mission.spec.mission
-        if belief is None or not belief.started or belief.spread > self.settings.spread_limit:
-            self.lost_step = step
-            model.lose_whale()
-            return None
-        if self.tracking_steps >= int(getattr(m, "follow_steps", 10**9)):
-            return None
-        t0 = time.perf_counter()
-        action = self._plan(belief, vehicle, step)
-        self.planning_s.append(time.perf_counter() - t0)
-        return Decision(self._guard(vehicle, action, belief.cell()), prim.describe())
-
-    def _plan(self, belief: Any, vehicle: VehicleState, step: int) -> int:
-        if self.models is None:
-            self.models = course_models(self.mission, self.adapter.spec, self.adapter.seed, step)
-            self.record(self.models.record)  # type: ignore[operator]
-        if self.settings.planner == "pomcp":
-            return pomcp_action(
-                self.models,
-                belief,
-                vehicle.cell,
-                vehicle.heading,
-                self.mission,
-                self.settings,
-                self.rng,
-                self.adapter.spec.gamma,
-            )
-        camera = self.mission.camera
-        assert camera is not None
-        return qmdp_action(
-            self.models, belief, vehicle.cell, vehicle.heading, camera, self.settings.look_bonus
-        )
-
-
-TRACKERS: dict[str, Callable[[Mission, MissionAdapter, Any], WhaleFollower]] = {
-    "thesis": WhaleFollower,
-    "belief": BeliefFollower,
-}
-"""The whale trackers by `mission.tracker`; a new tracker is one class and one entry."""
-
-
-def make_tracker(mission: Mission, adapter: MissionAdapter, record: object) -> WhaleFollower:
-    """The tracker the mission asks for (the thesis's for pipeline missions: it is idle)."""
-    name = getattr(mission.spec.mission, "tracker", "thesis")
-    return TRACKERS[name](mission, adapter, record)

@@ -303,8 +303,16 @@ class MissionAdapter:
         iterations = 0 if sol is None else sol.iterations
         out_of_time = sol is not None and sol.out_of_time
         return ReplanRecord(
-            cause, step, seconds, n, self.spec.algorithm, length, feasible, iterations,
-            out_of_time, region,
+            cause,
+            step,
+            seconds,
+            n,
+            self.spec.algorithm,
+            length,
+            feasible,
+            iterations,
+            out_of_time,
+            region,
         )
 
     def _infeasible(

@@ -194,9 +194,7 @@ def pomcp_action(
     problem = _WhaleProblem(models, belief, mission.camera, rewards, mission.energy, area)
     k = min(belief.n, 200)
     idx = rng.choice(belief.n, size=k, p=belief.w)
-    particles = [
-        (vehicle, heading, tuple(belief.pos[i]), tuple(belief.vel[i])) for i in idx
-    ]
+    particles = [(vehicle, heading, tuple(belief.pos[i]), tuple(belief.vel[i])) for i in idx]
     result = pomcp(
         problem.step,
         particles,

@@ -90,7 +90,7 @@ class Region:
         return self.boxes[-1].offset + self.boxes[-1].n_states + 1
 
     def describe(self) -> str:
-        """"" for the configured region, else what was made smaller."""
+        """ "" for the configured region, else what was made smaller."""
         if not self.shrunk:
             return ""
         margin = "the whole grid" if self.margin is None else f"margin {self.margin}"

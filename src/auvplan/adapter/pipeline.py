@@ -482,9 +482,7 @@ class PipelineModelCache:
         self.key: tuple[object, ...] | None = None
         self.rows_rebuilt = 0
 
-    def boxes(
-        self, sensor: SensorLevels, first_phase: int, vehicle: Cell | None
-    ) -> list[PhaseBox]:
+    def boxes(self, sensor: SensorLevels, first_phase: int, vehicle: Cell | None) -> list[PhaseBox]:
         """The planning boxes with the cache's own margin and a one-box approach."""
         start = vehicle if vehicle is not None else self.pipeline.entrance
         margin = effective_margin(self.margin, sensor)

@@ -77,8 +77,7 @@ def _column_clear(model: WorldModel, cell: Cell) -> bool:
     """Is the way straight up known free and out of every believed current?"""
     x, y, z = cell
     return all(
-        (x, y, k) not in model.blocked and believed_push(model, (x, y, k)) is None
-        for k in range(z)
+        (x, y, k) not in model.blocked and believed_push(model, (x, y, k)) is None for k in range(z)
     )
 
 

@@ -46,5 +46,5 @@ ROS2 = {
 
 
 def ros1_type(msgtype: str) -> str:
-    """"geometry_msgs/msg/PoseStamped" -> "geometry_msgs/PoseStamped"."""
+    """ "geometry_msgs/msg/PoseStamped" -> "geometry_msgs/PoseStamped"."""
     return msgtype.replace("/msg/", "/")

@@ -35,8 +35,20 @@ def _best(ns: Any, pr: Any, rw: Any, gamma: float, V: Any, s: int) -> Any:
 
 
 @njit(cache=True)
-def lrtdp(ns: Any, pr: Any, rw: Any, gamma: float, V: Any, solved: Any, touched: Any,
-          start: int, thr: float, max_trials: int, max_depth: int, rng: Any) -> Any:
+def lrtdp(
+    ns: Any,
+    pr: Any,
+    rw: Any,
+    gamma: float,
+    V: Any,
+    solved: Any,
+    touched: Any,
+    start: int,
+    thr: float,
+    max_trials: int,
+    max_depth: int,
+    rng: Any,
+) -> Any:
     """Labelled RTDP trials with CheckSolved (Bonet & Geffner 2003) until ``start`` is
     solved or ``max_trials`` trials. Returns (trials, Q-row evaluations)."""
     S = ns.shape[0]
@@ -120,8 +132,18 @@ def lrtdp(ns: Any, pr: Any, rw: Any, gamma: float, V: Any, solved: Any, touched:
 
 
 @njit(cache=True)
-def ilao(ns: Any, pr: Any, rw: Any, gamma: float, V: Any, terminal: Any, touched: Any,
-         start: int, thr: float, max_iter: int) -> Any:
+def ilao(
+    ns: Any,
+    pr: Any,
+    rw: Any,
+    gamma: float,
+    V: Any,
+    terminal: Any,
+    touched: Any,
+    start: int,
+    thr: float,
+    max_iter: int,
+) -> Any:
     """ILAO* (Hansen & Zilberstein 2001): depth-first passes over the best partial solution
     graph, expanding its tips and backing up in postorder, until a pass expands nothing and
     the solution graph is closed with every residual < ``thr``. Returns (passes, Q-row

@@ -899,8 +899,9 @@ def topological_vi(ns, pr, rw, gamma, terminal, ptr, idx, roots, threshold, max_
                         if idx[jj] == v:
                             has_loop = True
                             break
-                done = _scc_solve(ns, pr, rw, gamma, V, comp, n, terminal, threshold, max_iter,
-                                  has_loop)
+                done = _scc_solve(
+                    ns, pr, rw, gamma, V, comp, n, terminal, threshold, max_iter, has_loop
+                )
                 if done > max_iter:
                     ok = False
                     done = max_iter

@@ -139,8 +139,9 @@ def draw_start(starts: Any, st: Any) -> Any:
 
 
 @njit(cache=True, inline="always")
-def step_size(kind: int, p1: float, p2: float, sched: Any, t: int, counts: Any, s: int,
-              a: int) -> float:
+def step_size(
+    kind: int, p1: float, p2: float, sched: Any, t: int, counts: Any, s: int, a: int
+) -> float:
     """alpha for an update of (s, a) at real step t; counts the update for VisitCount.
 
     ``kind``, ``p1``, ``p2`` are ``sched[0]``, ``sched[1]``, ``sched[2]``, read once before
@@ -391,8 +392,24 @@ def plan_updates(
     """``n_plan`` Q-learning updates on transitions drawn uniformly from the first
     ``n_stored`` entries of the buffer (the empirical model of Dyna-Q)."""
     st = load(rng)
-    st = _plan(Q, counts, buf_s, buf_a, buf_r, buf_s2, buf_done, n_stored, n_plan,
-               int(alpha_s[0]), alpha_s[1], alpha_s[2], alpha_s, t, gamma, st)
+    st = _plan(
+        Q,
+        counts,
+        buf_s,
+        buf_a,
+        buf_r,
+        buf_s2,
+        buf_done,
+        n_stored,
+        n_plan,
+        int(alpha_s[0]),
+        alpha_s[1],
+        alpha_s[2],
+        alpha_s,
+        t,
+        gamma,
+        st,
+    )
     store(rng, st)
 
 
@@ -457,8 +474,24 @@ def _dyna_q_loop(
         buf_s[t] = s
         buf_a[t] = a
         buf_s2[t] = s2
-        st = _plan_model(Q, counts, buf_s, buf_a, buf_s2, reward, terminal, t + 1, n_plan,
-                         al_kind, al_p1, al_p2, alpha_s, t, gamma, st)
+        st = _plan_model(
+            Q,
+            counts,
+            buf_s,
+            buf_a,
+            buf_s2,
+            reward,
+            terminal,
+            t + 1,
+            n_plan,
+            al_kind,
+            al_p1,
+            al_p2,
+            alpha_s,
+            t,
+            gamma,
+            st,
+        )
         ep_ret += r
         ep_len += 1
         i += 1
@@ -550,86 +583,381 @@ def _td0_loop(
 # of a constant alpha and epsilon, and once with the kinds read at run time.
 @njit(cache=True)
 def q_learning_kernel(
-    next_state: Any, prob: Any, reward: Any, terminal: Any, starts: Any, Q: Any,
-    counts: Any, alpha_s: Any, eps_s: Any, gamma: float, max_ep: int, t0: int, n: int,
-    rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int, masked: bool,
+    next_state: Any,
+    prob: Any,
+    reward: Any,
+    terminal: Any,
+    starts: Any,
+    Q: Any,
+    counts: Any,
+    alpha_s: Any,
+    eps_s: Any,
+    gamma: float,
+    max_ep: int,
+    t0: int,
+    n: int,
+    rng: Any,
+    carry: Any,
+    ep_ret_a: Any,
+    returns: Any,
+    n_ret: int,
+    masked: bool,
 ) -> tuple[int, int]:
     """Run up to ``n`` Q-learning steps from global step ``t0`` (see the module docstring);
     ``masked``: the model has an action mask (its masked Q are -inf)."""
     al_kind = int(alpha_s[0])
     ep_kind = int(eps_s[0])
     if masked:
-        return _q_learning_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
-                                eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                                al_kind, ep_kind, True)
+        return _q_learning_loop(
+            next_state,
+            prob,
+            reward,
+            terminal,
+            starts,
+            Q,
+            counts,
+            alpha_s,
+            eps_s,
+            gamma,
+            max_ep,
+            t0,
+            n,
+            rng,
+            carry,
+            ep_ret_a,
+            returns,
+            n_ret,
+            al_kind,
+            ep_kind,
+            True,
+        )
     if al_kind == KIND_CONSTANT and ep_kind == KIND_CONSTANT:
-        return _q_learning_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s,
-                                eps_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                                KIND_CONSTANT, KIND_CONSTANT, False)
-    return _q_learning_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
-                            gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, al_kind,
-                            ep_kind, False)
+        return _q_learning_loop(
+            next_state,
+            prob,
+            reward,
+            terminal,
+            starts,
+            Q,
+            counts,
+            alpha_s,
+            eps_s,
+            gamma,
+            max_ep,
+            t0,
+            n,
+            rng,
+            carry,
+            ep_ret_a,
+            returns,
+            n_ret,
+            KIND_CONSTANT,
+            KIND_CONSTANT,
+            False,
+        )
+    return _q_learning_loop(
+        next_state,
+        prob,
+        reward,
+        terminal,
+        starts,
+        Q,
+        counts,
+        alpha_s,
+        eps_s,
+        gamma,
+        max_ep,
+        t0,
+        n,
+        rng,
+        carry,
+        ep_ret_a,
+        returns,
+        n_ret,
+        al_kind,
+        ep_kind,
+        False,
+    )
 
 
 @njit(cache=True)
 def sarsa_kernel(
-    next_state: Any, prob: Any, reward: Any, terminal: Any, starts: Any, Q: Any,
-    counts: Any, alpha_s: Any, eps_s: Any, gamma: float, max_ep: int, t0: int, n: int,
-    rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int, masked: bool,
+    next_state: Any,
+    prob: Any,
+    reward: Any,
+    terminal: Any,
+    starts: Any,
+    Q: Any,
+    counts: Any,
+    alpha_s: Any,
+    eps_s: Any,
+    gamma: float,
+    max_ep: int,
+    t0: int,
+    n: int,
+    rng: Any,
+    carry: Any,
+    ep_ret_a: Any,
+    returns: Any,
+    n_ret: int,
+    masked: bool,
 ) -> tuple[int, int]:
     """Run up to ``n`` SARSA steps from global step ``t0``."""
     al_kind = int(alpha_s[0])
     ep_kind = int(eps_s[0])
     if masked:
-        return _sarsa_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
-                           gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, al_kind,
-                           ep_kind, True)
+        return _sarsa_loop(
+            next_state,
+            prob,
+            reward,
+            terminal,
+            starts,
+            Q,
+            counts,
+            alpha_s,
+            eps_s,
+            gamma,
+            max_ep,
+            t0,
+            n,
+            rng,
+            carry,
+            ep_ret_a,
+            returns,
+            n_ret,
+            al_kind,
+            ep_kind,
+            True,
+        )
     if al_kind == KIND_CONSTANT and ep_kind == KIND_CONSTANT:
-        return _sarsa_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
-                           gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                           KIND_CONSTANT, KIND_CONSTANT, False)
-    return _sarsa_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
-                       gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, al_kind,
-                       ep_kind, False)
+        return _sarsa_loop(
+            next_state,
+            prob,
+            reward,
+            terminal,
+            starts,
+            Q,
+            counts,
+            alpha_s,
+            eps_s,
+            gamma,
+            max_ep,
+            t0,
+            n,
+            rng,
+            carry,
+            ep_ret_a,
+            returns,
+            n_ret,
+            KIND_CONSTANT,
+            KIND_CONSTANT,
+            False,
+        )
+    return _sarsa_loop(
+        next_state,
+        prob,
+        reward,
+        terminal,
+        starts,
+        Q,
+        counts,
+        alpha_s,
+        eps_s,
+        gamma,
+        max_ep,
+        t0,
+        n,
+        rng,
+        carry,
+        ep_ret_a,
+        returns,
+        n_ret,
+        al_kind,
+        ep_kind,
+        False,
+    )
 
 
 @njit(cache=True)
 def dyna_q_kernel(
-    next_state: Any, prob: Any, reward: Any, terminal: Any, starts: Any, Q: Any,
-    counts: Any, alpha_s: Any, eps_s: Any, gamma: float, max_ep: int, t0: int, n: int,
-    rng: Any, carry: Any, ep_ret_a: Any, returns: Any, n_ret: int, buf_s: Any, buf_a: Any,
-    buf_s2: Any, n_plan: int, masked: bool,
+    next_state: Any,
+    prob: Any,
+    reward: Any,
+    terminal: Any,
+    starts: Any,
+    Q: Any,
+    counts: Any,
+    alpha_s: Any,
+    eps_s: Any,
+    gamma: float,
+    max_ep: int,
+    t0: int,
+    n: int,
+    rng: Any,
+    carry: Any,
+    ep_ret_a: Any,
+    returns: Any,
+    n_ret: int,
+    buf_s: Any,
+    buf_a: Any,
+    buf_s2: Any,
+    n_plan: int,
+    masked: bool,
 ) -> tuple[int, int]:
     """Run up to ``n`` real Dyna-Q steps (each followed by ``n_plan`` planning updates)."""
     al_kind = int(alpha_s[0])
     ep_kind = int(eps_s[0])
     if masked:
-        return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
-                            gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, buf_s,
-                            buf_a, buf_s2, n_plan, al_kind, ep_kind, True)
+        return _dyna_q_loop(
+            next_state,
+            prob,
+            reward,
+            terminal,
+            starts,
+            Q,
+            counts,
+            alpha_s,
+            eps_s,
+            gamma,
+            max_ep,
+            t0,
+            n,
+            rng,
+            carry,
+            ep_ret_a,
+            returns,
+            n_ret,
+            buf_s,
+            buf_a,
+            buf_s2,
+            n_plan,
+            al_kind,
+            ep_kind,
+            True,
+        )
     if al_kind == KIND_CONSTANT and ep_kind == KIND_CONSTANT:
-        return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
-                            gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, buf_s,
-                            buf_a, buf_s2, n_plan, KIND_CONSTANT, KIND_CONSTANT, False)
-    return _dyna_q_loop(next_state, prob, reward, terminal, starts, Q, counts, alpha_s, eps_s,
-                        gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, buf_s, buf_a,
-                        buf_s2, n_plan, al_kind, ep_kind, False)
+        return _dyna_q_loop(
+            next_state,
+            prob,
+            reward,
+            terminal,
+            starts,
+            Q,
+            counts,
+            alpha_s,
+            eps_s,
+            gamma,
+            max_ep,
+            t0,
+            n,
+            rng,
+            carry,
+            ep_ret_a,
+            returns,
+            n_ret,
+            buf_s,
+            buf_a,
+            buf_s2,
+            n_plan,
+            KIND_CONSTANT,
+            KIND_CONSTANT,
+            False,
+        )
+    return _dyna_q_loop(
+        next_state,
+        prob,
+        reward,
+        terminal,
+        starts,
+        Q,
+        counts,
+        alpha_s,
+        eps_s,
+        gamma,
+        max_ep,
+        t0,
+        n,
+        rng,
+        carry,
+        ep_ret_a,
+        returns,
+        n_ret,
+        buf_s,
+        buf_a,
+        buf_s2,
+        n_plan,
+        al_kind,
+        ep_kind,
+        False,
+    )
 
 
 @njit(cache=True)
 def td0_kernel(
-    next_state: Any, prob: Any, reward: Any, terminal: Any, starts: Any, policy: Any, V: Any,
-    counts: Any, alpha_s: Any, gamma: float, max_ep: int, t0: int, n: int, rng: Any,
-    carry: Any, ep_ret_a: Any, returns: Any, n_ret: int,
+    next_state: Any,
+    prob: Any,
+    reward: Any,
+    terminal: Any,
+    starts: Any,
+    policy: Any,
+    V: Any,
+    counts: Any,
+    alpha_s: Any,
+    gamma: float,
+    max_ep: int,
+    t0: int,
+    n: int,
+    rng: Any,
+    carry: Any,
+    ep_ret_a: Any,
+    returns: Any,
+    n_ret: int,
 ) -> tuple[int, int]:
     """Run up to ``n`` TD(0) steps following ``policy``."""
     al_kind = int(alpha_s[0])
     if al_kind == KIND_CONSTANT:
-        return _td0_loop(next_state, prob, reward, terminal, starts, policy, V, counts,
-                         alpha_s, gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret,
-                         KIND_CONSTANT)
-    return _td0_loop(next_state, prob, reward, terminal, starts, policy, V, counts, alpha_s,
-                     gamma, max_ep, t0, n, rng, carry, ep_ret_a, returns, n_ret, al_kind)
+        return _td0_loop(
+            next_state,
+            prob,
+            reward,
+            terminal,
+            starts,
+            policy,
+            V,
+            counts,
+            alpha_s,
+            gamma,
+            max_ep,
+            t0,
+            n,
+            rng,
+            carry,
+            ep_ret_a,
+            returns,
+            n_ret,
+            KIND_CONSTANT,
+        )
+    return _td0_loop(
+        next_state,
+        prob,
+        reward,
+        terminal,
+        starts,
+        policy,
+        V,
+        counts,
+        alpha_s,
+        gamma,
+        max_ep,
+        t0,
+        n,
+        rng,
+        carry,
+        ep_ret_a,
+        returns,
+        n_ret,
+        al_kind,
+    )
 
 
 # --------------------------------------------------------------------------- env path

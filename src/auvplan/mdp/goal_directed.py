@@ -279,8 +279,18 @@ def lrtdp(
     solved = mdp.terminal_mask.copy()
     rw = np.ascontiguousarray(mdp.effective_reward)
     trials, evals = _goal_kernels.lrtdp(
-        mdp.next_state, mdp.prob, rw, mdp.gamma, V, solved, rows.touched, s0, thr,
-        n_trials_max, depth, seed_state(rng),
+        mdp.next_state,
+        mdp.prob,
+        rw,
+        mdp.gamma,
+        V,
+        solved,
+        rows.touched,
+        s0,
+        thr,
+        n_trials_max,
+        depth,
+        seed_state(rng),
     )
     rows.count = int(evals)
     return GoalDirectedResult(
@@ -340,7 +350,15 @@ def lao_star(
     rows = _Rows(mdp, V)
     rw = np.ascontiguousarray(mdp.effective_reward)
     it, evals, converged = _goal_kernels.ilao(
-        mdp.next_state, mdp.prob, rw, mdp.gamma, V, mdp.terminal_mask, rows.touched, s0, thr,
+        mdp.next_state,
+        mdp.prob,
+        rw,
+        mdp.gamma,
+        V,
+        mdp.terminal_mask,
+        rows.touched,
+        s0,
+        thr,
         n_max,
     )
     rows.count = int(evals)

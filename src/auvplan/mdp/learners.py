@@ -420,8 +420,21 @@ def _run_env(
             if algo == "dyna":
                 buf_s, buf_a, buf_r, buf_s2, buf_done = buf.reserve(t + 1)
                 buf_s[t], buf_a[t], buf_r[t], buf_s2[t], buf_done[t] = s, a, r, s2, done
-                K.plan_updates(table, counts, buf_s, buf_a, buf_r, buf_s2, buf_done, t + 1,
-                               planning_steps, alpha_s, t, gamma, rng)
+                K.plan_updates(
+                    table,
+                    counts,
+                    buf_s,
+                    buf_a,
+                    buf_r,
+                    buf_s2,
+                    buf_done,
+                    t + 1,
+                    planning_steps,
+                    alpha_s,
+                    t,
+                    gamma,
+                    rng,
+                )
         ep_ret += r
         ep_len += 1
         if done or bool(truncated) or ep_len >= c.max_ep:
@@ -467,8 +480,9 @@ def _control(
     if src.mdp is None:
         run = _run_env(algo, c, Q, counts, None, planning_steps, progress)
     else:
-        run = _drive(_kernel_call(algo, c, src.mdp, Q, counts, planning_steps), c.n_steps,
-                     progress, c.budget)
+        run = _drive(
+            _kernel_call(algo, c, src.mdp, Q, counts, planning_steps), c.n_steps, progress, c.budget
+        )
     return LearningResult(
         Q=Q,
         policy=_greedy_policy(Q),
@@ -497,16 +511,28 @@ def _kernel_call(
     assert c.starts is not None
     rng = seed_state(c.rng)
     carry, ep_ret = _new_carry()
-    args = (mdp.next_state, mdp.prob, mdp.reward, term, c.starts, Q, counts,
-            c.alpha.encode(), c.epsilon.encode(), c.src.gamma, c.max_ep)
+    args = (
+        mdp.next_state,
+        mdp.prob,
+        mdp.reward,
+        term,
+        c.starts,
+        Q,
+        counts,
+        c.alpha.encode(),
+        c.epsilon.encode(),
+        c.src.gamma,
+        c.max_ep,
+    )
     if algo == "dyna":
         idx = mdp.next_state.dtype
         buf = _Buffer((idx, np.int32, idx), c.n_steps, c.budget.limited)
 
         def dyna(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
             b_s, b_a, b_s2 = buf.reserve(t0 + n)
-            return K.dyna_q_kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret, b_s, b_a,
-                                   b_s2, planning_steps, masked)
+            return K.dyna_q_kernel(
+                *args, t0, n, rng, carry, ep_ret, ret, n_ret, b_s, b_a, b_s2, planning_steps, masked
+            )
 
         return dyna
     kernel = K.q_learning_kernel if algo == "q" else K.sarsa_kernel
@@ -558,8 +584,21 @@ def q_learning(
         ``steps`` < ``n_steps`` and ``stopped_by="time_limit"``; a run that ends within the
         limit is bit-identical to an unlimited one (see the module docstring).
     """
-    return _control("q", mdp_or_env, n_steps, alpha, epsilon, gamma, seed, start,
-                    max_episode_steps, Q0, 0, progress, time_limit_s)
+    return _control(
+        "q",
+        mdp_or_env,
+        n_steps,
+        alpha,
+        epsilon,
+        gamma,
+        seed,
+        start,
+        max_episode_steps,
+        Q0,
+        0,
+        progress,
+        time_limit_s,
+    )
 
 
 def sarsa(
@@ -583,8 +622,21 @@ def sarsa(
     ``Exponential`` schedule) its greedy policy tends to the optimal one. The parameters
     are those of :func:`q_learning`.
     """
-    return _control("sarsa", mdp_or_env, n_steps, alpha, epsilon, gamma, seed, start,
-                    max_episode_steps, Q0, 0, progress, time_limit_s)
+    return _control(
+        "sarsa",
+        mdp_or_env,
+        n_steps,
+        alpha,
+        epsilon,
+        gamma,
+        seed,
+        start,
+        max_episode_steps,
+        Q0,
+        0,
+        progress,
+        time_limit_s,
+    )
 
 
 def dyna_q(
@@ -619,8 +671,21 @@ def dyna_q(
     Other parameters as :func:`q_learning`.
     """
     ps = _check_int(planning_steps, "planning_steps", 0)
-    return _control("dyna", mdp_or_env, n_steps, alpha, epsilon, gamma, seed, start,
-                    max_episode_steps, Q0, ps, progress, time_limit_s)
+    return _control(
+        "dyna",
+        mdp_or_env,
+        n_steps,
+        alpha,
+        epsilon,
+        gamma,
+        seed,
+        start,
+        max_episode_steps,
+        Q0,
+        ps,
+        progress,
+        time_limit_s,
+    )
 
 
 def td0(
@@ -660,8 +725,19 @@ def td0(
         assert c.starts is not None
         rng = seed_state(c.rng)
         carry, ep_ret = _new_carry()
-        args = (mdp.next_state, mdp.prob, mdp.reward, mdp.terminal_mask, c.starts, pi, V,
-                counts, c.alpha.encode(), src.gamma, c.max_ep)
+        args = (
+            mdp.next_state,
+            mdp.prob,
+            mdp.reward,
+            mdp.terminal_mask,
+            c.starts,
+            pi,
+            V,
+            counts,
+            c.alpha.encode(),
+            src.gamma,
+            c.max_ep,
+        )
 
         def call(t0: int, n: int, ret: NDArray[np.float64], n_ret: int) -> tuple[int, int]:
             return K.td0_kernel(*args, t0, n, rng, carry, ep_ret, ret, n_ret)

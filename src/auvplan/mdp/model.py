@@ -175,8 +175,7 @@ class TabularMDP:
         mask = np.asarray(self.action_mask)
         if mask.shape != (n_states, n_actions):
             raise MDPError(
-                f"action_mask must have shape (S, A) = ({n_states}, {n_actions}), "
-                f"got {mask.shape}"
+                f"action_mask must have shape (S, A) = ({n_states}, {n_actions}), got {mask.shape}"
             )
         if mask.dtype != np.bool_:
             raise MDPError(f"action_mask must be a boolean array, got dtype {mask.dtype}")
@@ -187,8 +186,7 @@ class TabularMDP:
         if empty.any():
             s = int(np.argmax(empty))
             raise MDPError(
-                f"action_mask[{s}] masks every action of non-terminal state {s}; "
-                "keep at least one"
+                f"action_mask[{s}] masks every action of non-terminal state {s}; keep at least one"
             )
         return mask
 
@@ -413,11 +411,7 @@ def _make_absorbing(
     idx = np.flatnonzero(term)
     unit = np.zeros(pr.shape[1:])
     unit[:, 0] = 1.0
-    if (
-        np.all(ns[idx][:, :, 0] == idx[:, None])
-        and np.all(pr[idx] == unit)
-        and not np.any(rw[idx])
-    ):
+    if np.all(ns[idx][:, :, 0] == idx[:, None]) and np.all(pr[idx] == unit) and not np.any(rw[idx]):
         return ns, pr, rw  # already absorbing with zero reward: nothing to copy
     ns, pr, rw = ns.copy(), pr.copy(), rw.copy()
     ns[idx] = idx[:, None, None]

@@ -482,10 +482,18 @@ def warm_up(parallel: bool = False) -> float:
     kernels (and starts numba's thread pool).
     """
     start = time.perf_counter()
-    det = TabularMDP.deterministic(np.array([[1, 0], [1, 1]]), np.array([[-1.0, 0.0], [0.0, 0.0]]),
-                                   0.9, np.array([False, True]))
-    stoch = TabularMDP(np.array([[[0, 1]], [[1, 1]]]), np.array([[[0.5, 0.5]], [[1.0, 0.0]]]),
-                       np.array([[-1.0], [0.0]]), 0.9)
+    det = TabularMDP.deterministic(
+        np.array([[1, 0], [1, 1]]),
+        np.array([[-1.0, 0.0], [0.0, 0.0]]),
+        0.9,
+        np.array([False, True]),
+    )
+    stoch = TabularMDP(
+        np.array([[[0, 1]], [[1, 1]]]),
+        np.array([[[0.5, 0.5]], [[1.0, 0.0]]]),
+        np.array([[-1.0], [0.0]]),
+        0.9,
+    )
     for mdp in (det, stoch):
         for variant in _VI_VARIANTS:
             value_iteration(mdp, variant=variant)  # type: ignore[arg-type]
@@ -571,9 +579,7 @@ def _evaluate_stochastic(mdp: TabularMDP, pi: NDArray[np.float64]) -> NDArray[np
     return _solve(mdp, P_pi, r_pi)
 
 
-def _solve(
-    mdp: TabularMDP, P_pi: sp.csr_matrix, r_pi: NDArray[np.float64]
-) -> NDArray[np.float64]:
+def _solve(mdp: TabularMDP, P_pi: sp.csr_matrix, r_pi: NDArray[np.float64]) -> NDArray[np.float64]:
     S = mdp.n_states
     gamma = mdp.gamma
     if gamma >= 1.0:

@@ -474,8 +474,13 @@ def plot_belief_spread(log: RunLog, path: str | Path, title: str | None = None) 
     trace = (log.whale or {}).get("belief") or []
     fig = _new_figure((8.0, 3.8))
     ax = fig.add_subplot(1, 1, 1)
-    ax.plot([b["step"] for b in trace], [b["spread"] for b in trace], color=BELIEF,
-            linewidth=1.6, label="belief spread")
+    ax.plot(
+        [b["step"] for b in trace],
+        [b["spread"] for b in trace],
+        color=BELIEF,
+        linewidth=1.6,
+        label="belief spread",
+    )
     seen = [r.step + 1 for r in log.step_records if r.whale_perceived]
     if seen:
         ax.plot(seen, [0.0] * len(seen), "|", color=WHALE, markersize=10, label="detection")

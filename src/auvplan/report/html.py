@@ -555,8 +555,7 @@ def _scene_belief(fig: Figure, log: RunLog) -> None:
             name="belief mean",
             legendgroup="belief",
             hovertext=[
-                f"<b>belief</b>, step {b['step']}<br>spread {b['spread']:.2f} cells"
-                for b in trace
+                f"<b>belief</b>, step {b['step']}<br>spread {b['spread']:.2f} cells" for b in trace
             ],
             hoverinfo="text",
         )

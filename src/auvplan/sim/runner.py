@@ -355,9 +355,7 @@ class Simulation:
         if m.kind == "whale_tracking":
             a = spec.mission.area  # type: ignore[union-attr]
             area = (a.lo, a.hi)
-        currents = [
-            {**current_fields(current_from_spec(c)), "step": None} for c in spec.currents
-        ]
+        currents = [{**current_fields(current_from_spec(c)), "step": None} for c in spec.currents]
         boxes = [
             {"lo": list(b.lo), "hi": list(b.hi), "except": [], "step": None}
             for b in spec.world.obstacles

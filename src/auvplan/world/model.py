@@ -62,8 +62,7 @@ class BelievedCurrent:
         cells = sorted(self.cells)
         default = self.strength  # for believed cells not visited yet
         measured = [
-            self.pushes.get(c, 0) / self.visits[c] if c in self.visits else default
-            for c in cells
+            self.pushes.get(c, 0) / self.visits[c] if c in self.visits else default for c in cells
         ]
         arr = np.array(cells, dtype=np.int64).reshape(-1, 3)
         return arr, np.maximum(np.asarray(measured, dtype=np.float64), MIN_BELIEVED_STRENGTH)

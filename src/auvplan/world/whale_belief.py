@@ -122,9 +122,7 @@ class WhaleBelief:
             self.vel[hit, 0] = np.where(along_y, 0.0, side * speed)
             self.vel[hit, 1] = np.where(along_y, side * speed, 0.0)
 
-    def update(
-        self, camera: Camera, cell: Cell, heading: int, detected: Cell | None
-    ) -> None:
+    def update(self, camera: Camera, cell: Cell, heading: int, detected: Cell | None) -> None:
         """Weigh the particles by the camera's likelihood of this step's observation."""
         if detected is not None and not self.started:
             self.start(detected)

@@ -1,0 +1,23 @@
+"""The whale trackers a mission can choose (`mission.tracker`), by name."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from auvplan.adapter.adapter import MissionAdapter
+from auvplan.following import WhaleFollower
+from auvplan.following_belief import BeliefFollower
+from auvplan.mission.mission import Mission
+
+TRACKERS: dict[str, Callable[[Mission, MissionAdapter, Any], WhaleFollower]] = {
+    "thesis": WhaleFollower,
+    "belief": BeliefFollower,
+}
+"""The whale trackers by `mission.tracker`; a new tracker is one class and one entry."""
+
+
+def make_tracker(mission: Mission, adapter: MissionAdapter, record: object) -> WhaleFollower:
+    """The tracker the mission asks for (the thesis's for pipeline missions: it is idle)."""
+    name = getattr(mission.spec.mission, "tracker", "thesis")
+    return TRACKERS[name](mission, adapter, record)
