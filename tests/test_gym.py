@@ -461,13 +461,26 @@ def test_train_sb3_example_without_sb3(
     assert "pip install 'auvplan[sb3]'" in capsys.readouterr().err
 
 
-def test_importing_auvplan_registers_the_environments() -> None:
+def test_importing_auvplan_gym_registers_the_environments() -> None:
     import subprocess
     import sys
 
     code = (
-        "import gymnasium, auvplan; "
+        "import gymnasium, auvplan.gym; "
         "assert 'auvplan/PipelineTracking-v0' in gymnasium.registry; "
         "assert 'auvplan/WhaleTracking-v0' in gymnasium.registry"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_the_engine_does_not_import_gymnasium() -> None:
+    """`import auvplan.mdp` (and `import auvplan`) load no Gymnasium: the environments
+    register only on `import auvplan.gym`."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, auvplan, auvplan.mdp; "
+        "assert 'gymnasium' not in sys.modules, 'gymnasium imported'"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
