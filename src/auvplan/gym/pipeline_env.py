@@ -98,13 +98,13 @@ from auvplan.adapter.pipeline import (
     transition_reward,
 )
 from auvplan.mdp import TabularMDP
-from auvplan.mission.events import apply_event, due_events
 from auvplan.mission.mission import Mission, load_mission
 from auvplan.mission.schema import (
     MissionError,
     PipelineMission,
     parse_mission,
 )
+from auvplan.sim.stepper import WorldStepper
 from auvplan.vehicle import Mode, VehicleState
 from auvplan.world.grid import (
     HEADING_NAMES,
@@ -257,13 +257,13 @@ class MissionEnv(gym.Env[Any, np.int64]):
 
     # ------------------------------------------------------------------ episode state
     def _new_run(self, start: Cell, heading: int) -> None:
-        self.truth: WorldTruth = self.mission.new_truth()
+        self.stepper = WorldStepper.for_mission(self.mission)
+        self.truth: WorldTruth = self.stepper.truth
         self.model: WorldModel = self.mission.new_world_model()
         self.vehicle: VehicleState = self.mission.new_vehicle()
         self.vehicle.cell, self.vehicle.heading = start, heading
         self.vehicle.mode = Mode.RUNNING
         self.t = 0
-        self.fired: set[int] = set()
         self.trajectory: list[Cell] = [start]
         self.last_outcome: MoveOutcome | None = None
 
@@ -299,32 +299,16 @@ class MissionEnv(gym.Env[Any, np.int64]):
         return start, heading
 
     def _move(self, action: int) -> tuple[MoveOutcome, float]:
-        """One simple action on the truth and its energy, as the simulator's step does."""
-        v = self.vehicle
-        cur = self.truth.current_at(v.cell)
-        outcome = self.truth.move(v.cell, v.heading, action, self.t, self.np_random)
-        energy = float(
-            self.energy.step_energy(
-                action,
-                v.heading,
-                None if cur is None else np.asarray(cur.direction),
-                0.0 if cur is None else cur.strength,
-            )
-        )
-        v.cell, v.heading = outcome.cell, outcome.heading
-        v.battery_wh = max(0.0, v.battery_wh - energy)
-        self.trajectory.append(v.cell)
-        self.last_outcome = outcome
-        return outcome, energy
+        """One simple action on the truth and its energy: the simulator's step
+        (:class:`~auvplan.sim.stepper.WorldStepper`)."""
+        done = self.stepper.move(self.vehicle, action, self.t, self.np_random)
+        self.trajectory.append(self.vehicle.cell)
+        self.last_outcome = done.move
+        return done.move, done.energy_wh
 
     def _fire_events(self) -> list[str]:
         """The mission's scripted events due now (at_step == t, or on entering a box)."""
-        events = self.mission.spec.events
-        due = due_events(events, self.fired, self.t, self.vehicle.cell)
-        for i in due:
-            self.fired.add(i)
-            apply_event(events[i], self.truth, self.vehicle)
-        return [events[i].kind for i in due]
+        return [e.kind for e in self.stepper.fire_events(self.t, self.vehicle)]
 
     def _check_action(self, action: Any) -> int:
         if not self.action_space.contains(action):
