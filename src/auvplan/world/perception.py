@@ -1,9 +1,11 @@
 """What the vehicle's sensors report from the ground truth.
 
 - Camera: sees targets within `range_cells` (Euclidean) and inside a horizontal field of view
-  of `fov_deg` centred on the heading; each step a visible target is perceived with
-  probability `detection_prob` (the whale experiments use 1.0, 0.75, 0.5 and 0.25). Looking
-  down, it images the pipeline within two cells (thesis 5.2; the reward table's width).
+  of `fov_deg` centred on the heading (the view geometry is auvplan.sensors.camera's
+  ``view_cone``, shared with the continuous world's MetricCamera: ``Camera.metric``); each
+  step a visible target is perceived with probability `detection_prob` (the whale
+  experiments use 1.0, 0.75, 0.5 and 0.25). Looking down, it images the pipeline within two
+  cells (thesis 5.2; the reward table's width).
 - Imaging sonar: detects blocked cells within `range_cells` (Chebyshev) all around.
 - The vehicle feels a current only by the drift it causes (the status monitor sees it).
 """
@@ -15,8 +17,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from auvplan.sensors.camera import MetricCamera, view_cone
 from auvplan.world.grid import HEADING_VECTORS, Cell, chebyshev
 from auvplan.world.occupancy import Occupancy
 
@@ -32,18 +35,23 @@ class Camera:
     ) -> NDArray[np.bool_]:
         """Whether targets at `offset` = target - vehicle cell (..., 3) are in view from
         `heading` (broadcast): within `range_cells` (Euclidean) and, unless straight above
-        or below, within fov_deg / 2 of the heading in the horizontal plane. The one
-        definition of the camera's view: the simulator, the whale MDP and the whale belief
-        use it."""
-        t = np.asarray(offset, dtype=np.float64)
-        dist = np.sqrt((t**2).sum(-1))
-        horiz = np.hypot(t[..., 0], t[..., 1])
-        hv = HEADING_VECTORS[np.asarray(heading)]
-        dot = t[..., 0] * hv[..., 0] + t[..., 1] * hv[..., 1]
-        cos_half = np.cos(np.radians(self.fov_deg / 2)) - 1e-12
-        with np.errstate(invalid="ignore", divide="ignore"):
-            inside = np.where(horiz > 0, dot / np.where(horiz > 0, horiz, 1.0) >= cos_half, True)
-        return np.asarray((dist <= self.range_cells) & inside)
+        or below, within fov_deg / 2 of the heading in the horizontal plane. This is
+        :meth:`sees_along` with the heading's unit vector (``HEADING_VECTORS``), i.e. the
+        one view geometry :func:`auvplan.sensors.camera.view_cone`; the simulator, the whale
+        MDP and the whale belief use it."""
+        return self.sees_along(offset, HEADING_VECTORS[np.asarray(heading)])
+
+    def sees_along(self, offset: ArrayLike, forward: ArrayLike) -> NDArray[np.bool_]:
+        """Whether targets at `offset` (..., 3), in cells, are in view of the camera facing
+        the horizontal unit vector `forward` (..., 2 or 3; broadcast): ``view_cone(offset,
+        forward, range_cells, fov_deg)``, |t| <= range_cells and the angle test."""
+        return view_cone(offset, forward, self.range_cells, self.fov_deg)
+
+    def metric(self, cell_size_m: float) -> MetricCamera:
+        """The same camera in metres on a map of cells of `cell_size_m`: range
+        range_cells · cell_size_m, the same field of view and detection probability. At
+        cell centres (offsets c·s, the yaw of the heading) it sees what :meth:`sees` sees."""
+        return MetricCamera(self.range_cells * cell_size_m, self.fov_deg, self.detection_prob)
 
     def in_view(self, cell: Cell, heading: int, target: Cell) -> bool:
         return bool(self.sees(np.subtract(target, cell), heading))
