@@ -92,7 +92,7 @@ def test_units() -> None:
 def test_bad_frames() -> None:
     for size in (0.0, -1.0, math.inf, math.nan, True, 1e9):
         with pytest.raises(FrameError, match="cell_size_m"):
-            MapFrame(size, (2, 2, 2))  # type: ignore[arg-type]
+            MapFrame(size, (2, 2, 2))
     with pytest.raises(FrameError, match="shape"):
         MapFrame(1.0, (2, 0, 2))
     assert MapFrame.from_grid(Grid(4, 5, 6), 2.0) == MapFrame(2.0, (4, 5, 6))
