@@ -15,14 +15,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from auvplan.adapter.adapter import MissionAdapter
+from auvplan.adapter.whale import WhalePolicy
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import PlannedStep, Primitive
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import Cell, SimpleAction, action_effect, chebyshev
-from auvplan.world.model import WorldModel
+from auvplan.world.model import WhaleTrack, WorldModel
+from auvplan.world.whale_course import CourseFilter
 
 SAFETY_RADIUS = 1  # followTarget never moves within this Chebyshev distance of the whale
 
@@ -68,9 +68,8 @@ class WhaleFollower:
         self.mission = mission
         self.adapter = adapter
         self.record = record
-        self.key: tuple[Cell, float] | None = None
-        self.policy: np.ndarray | None = None
-        self.wmdp: object = None
+        self.course = CourseFilter()
+        self.policy: WhalePolicy | None = None
         self.first_perceived_step: int | None = None
         self.tracking_steps = 0
         self.lost_step: int | None = None
@@ -102,30 +101,28 @@ class WhaleFollower:
             return None
         if self.tracking_steps >= int(getattr(m, "follow_steps", 10**9)):
             return None
-        self._ensure_policy(track.velocity, step)
+        self._ensure_policy(track, step)
         return Decision(self._follow_action(vehicle, track.predict(step)), prim.describe())
 
-    def _ensure_policy(self, velocity: tuple[float, float, float], step: int) -> None:
-        from auvplan.adapter.whale import dominant_direction
-
-        direction, speed = dominant_direction(velocity)
-        key = (direction, round(speed * 2) / 2)
-        if key == self.key:
+    def _ensure_policy(self, track: WhaleTrack, step: int) -> None:
+        """Ask the adapter for a follow policy when the filtered course changes beyond its
+        hysteresis (world/whale_course.py), not at every jump of the raw estimate."""
+        course = self.course.update(track.velocity, track.step)
+        if course is None and self.policy is not None:
             return
+        assert self.course.course is not None
         cause = (
             "whale perceived: follow policy"
-            if self.key is None
-            else (f"whale course estimate changed to {list(direction)} at {key[1]} cells/step")
+            if self.policy is None
+            else f"whale course estimate changed to {self.course.course.describe()}"
         )
-        wm, policy, record = self.adapter.whale_policy(velocity, cause, step)
+        self.policy, record = self.adapter.whale_policy(self.course.course, cause, step)
         self.record(record)  # type: ignore[operator]
-        self.key, self.wmdp, self.policy = key, wm, policy
 
     def _follow_action(self, vehicle: VehicleState, whale: Cell) -> int:
         assert self.policy is not None
-        rel = tuple(vehicle.cell[i] - whale[i] for i in range(3))
-        a = int(self.policy[self.wmdp.encode(rel, vehicle.heading)])  # type: ignore[attr-defined]
-        return self._guard(vehicle, a, whale)
+        rel = (vehicle.cell[0] - whale[0], vehicle.cell[1] - whale[1], vehicle.cell[2] - whale[2])
+        return self._guard(vehicle, self.policy.action(rel, vehicle.heading), whale)
 
     def _guard(self, vehicle: VehicleState, a: int, whale: Cell) -> int:
         """One step of following: `a`, or hover when `a` would leave the mission area or

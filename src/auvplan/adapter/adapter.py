@@ -31,7 +31,7 @@ from auvplan.adapter.pipeline import (
     SensorLevels,
 )
 from auvplan.adapter.record import ReplanRecord
-from auvplan.adapter.whale import WhaleMDP, WhaleRewardSpec, build_whale_mdp, dominant_direction
+from auvplan.adapter.whale import WhalePolicies, WhalePolicy, WhaleRewardSpec
 from auvplan.mdp import TabularMDP, policy_iteration, prioritized_sweeping, value_iteration
 from auvplan.mdp._budget import TIME_LIMIT
 from auvplan.mdp.learners import dyna_q, q_learning
@@ -41,6 +41,7 @@ from auvplan.mission.schema import PipelineMission, WhaleMission
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import Cell, SimpleAction, action_effect
 from auvplan.world.model import WorldModel
+from auvplan.world.whale_course import SPEED_STEP, Course
 
 PIPELINE_SENSORS = ("camera", "imaging_sonar")
 LEARNERS = ("q_learning", "dyna_q")
@@ -330,28 +331,53 @@ class MissionAdapter:
 
     # ------------------------------------------------------------------ whale
     def whale_policy(
-        self, velocity: tuple[float, float, float], cause: str, step: int
-    ) -> tuple[WhaleMDP, NDArray[np.intp], ReplanRecord]:
-        """The following policy for the whale's estimated velocity, within
+        self, course: Course, cause: str, step: int
+    ) -> tuple[WhalePolicy, ReplanRecord]:
+        """The following policy for a planned whale course (world/whale_course.py), within
         adapter.time_budget_s (a budget that runs out leaves the greedy policy of the values
-        reached, still a policy; the record says so). Its model is bounded by the mission's
-        window (at most 25^3 offsets x 4 headings), so it needs no memory check."""
+        reached, still a policy; the record says so).
+
+        The first call solves the course asked for, then the horizontal course library
+        (adapter/whale.py: a still whale and north at each speed level, every horizontal
+        course being a quarter turn of north) while the budget lasts; later calls reuse it,
+        and solve a course outside it (a whale climbing or diving) warm-started from the
+        nearest speed solved. Its model is bounded by the mission's window (at most 25^3
+        offsets x 4 headings), so it needs no memory check."""
         t0 = time.perf_counter()
-        m = self.mission.spec.mission
-        assert isinstance(m, WhaleMission)
-        camera = self.mission.camera
-        assert camera is not None
-        spec = WhaleRewardSpec.of(m)
-        direction, speed = dominant_direction(velocity)
-        wm = build_whale_mdp(
-            m.window, direction, speed, camera, spec, self.mission.energy, self.spec.gamma
-        )
+        bank = self._whale_bank()
+        first = not bank.has_solved()
+        sol, policy = self._whale_solve(bank, course.direction, course.speed, t0)
+        if first:
+            for d, speed in bank.library(SPEED_STEP):
+                if not bank.known(d, speed) and self._time_left(t0) > 0.5 * self.spec.time_budget_s:
+                    self._whale_solve(bank, d, speed, t0)
+        n = policy.wmdp.mdp.n_states
+        return policy, self._record(cause, step, t0, n, 1, True, sol)
+
+    def _whale_solve(
+        self, bank: WhalePolicies, d: Cell, speed: float, t0: float
+    ) -> tuple[Solution | None, WhalePolicy]:
+        """The policy of course (d, speed) from the library, else solved (None: reused)."""
+        if bank.known(d, speed):
+            return None, bank.policy(d, speed)
+        wm = bank.model(d, speed)
+        V0 = bank.warm_start(d, speed) if self.spec.algorithm == "value_iteration" else None
         left = self._time_left(t0)
-        sol = solve(wm.mdp, self.spec, 0, self.seed + self._calls, time_limit_s=left)
+        sol = solve(wm.mdp, self.spec, 0, self.seed + self._calls, V0, time_limit_s=left)
         self._calls += 1
-        n = wm.mdp.n_states
-        record = self._record(cause, step, t0, n, 1, True, sol)
-        return wm, sol.policy, record
+        return sol, bank.solved(wm, sol.policy, sol.V, d, final=not sol.out_of_time)
+
+    def _whale_bank(self) -> WhalePolicies:
+        bank = getattr(self, "_whale_policies", None)
+        if bank is None:
+            m = self.mission.spec.mission
+            assert isinstance(m, WhaleMission) and self.mission.camera is not None
+            rewards = WhaleRewardSpec.of(m)
+            bank = WhalePolicies(
+                m.window, self.mission.camera, rewards, self.mission.energy, self.spec.gamma
+            )
+            self._whale_policies = bank
+        return bank
 
 
 # ---------------------------------------------------------------------- plan extraction

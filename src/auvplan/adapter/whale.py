@@ -30,6 +30,7 @@ from auvplan.mission.schema import WhaleMission
 from auvplan.vehicle import EnergyModel
 from auvplan.world.grid import (
     ACTION_NAMES,
+    HEADING_VECTORS,
     N_ACTIONS,
     N_HEADINGS,
     Cell,
@@ -115,15 +116,37 @@ def whale_reward(
     )
 
 
-def build_whale_mdp(
+@dataclass(frozen=True)
+class WhaleStructure:
+    """The part of the whale MDP that does not depend on the whale's speed: for each state
+    and action the two successors (the whale stays, the whale swims one cell along
+    `direction`), the reward of arriving at each, and the action's energy."""
+
+    window: int
+    direction: Cell
+    next_state: NDArray[np.int32]  # (S, A, 2)
+    arrival: NDArray[np.float64]  # (S, A, 2): whale_reward of each successor
+    energy: NDArray[np.float64]  # (S, A): energy_per_wh * E(a)
+
+    def mdp(self, speed: float, gamma: float) -> WhaleMDP:
+        """The MDP for a whale that swims with probability `speed` each step:
+        R(s, a) = (1 - speed) r_stay + speed r_swim - energy."""
+        p_swim = float(speed) if any(self.direction) else 0.0
+        prob = np.empty(self.next_state.shape, dtype=np.float64)
+        prob[..., 0], prob[..., 1] = 1.0 - p_swim, p_swim
+        reward = (prob * self.arrival).sum(-1) - self.energy
+        mdp = TabularMDP(self.next_state, prob, reward, gamma, action_names=ACTION_NAMES)
+        return WhaleMDP(mdp, self.window, self.direction, speed)
+
+
+def whale_structure(
     window: int,
     direction: Cell,
-    speed: float,
     camera: Camera,
     rewards: WhaleRewardSpec,
     energy: EnergyModel,
-    gamma: float,
-) -> WhaleMDP:
+) -> WhaleStructure:
+    """The speed-free part of the relative whale MDP (module docstring)."""
     W = window
     n = 2 * W + 1
     g = np.arange(-W, W + 1)
@@ -140,19 +163,156 @@ def build_whale_mdp(
     swim = np.clip(moved - w, -W, W)
     succ = np.stack([stay, swim], axis=-2)  # (R, H, A, 2, 3)
     succ_h = np.broadcast_to(new_h[None, :, :, None], succ.shape[:-1])
-    p_swim = speed if any(direction) else 0.0
-    prob = np.broadcast_to(np.array([1.0 - p_swim, p_swim]), succ.shape[:-1])
-
     idx = (((succ[..., 0] + W) * n + (succ[..., 1] + W)) * n + (succ[..., 2] + W)) * N_HEADINGS
-    next_state = (idx + succ_h).reshape(-1, N_ACTIONS, 2)
-    r = whale_reward(succ, succ_h, camera, rewards)
-    step_e = energy.step_energy(a_idx, h_idx)  # (H, A)
-    reward = (prob * r).sum(-1) - rewards.energy_per_wh * step_e[None]
-    mdp = TabularMDP(
-        next_state.astype(np.int32),
-        np.ascontiguousarray(prob.reshape(-1, N_ACTIONS, 2)),
-        reward.reshape(-1, N_ACTIONS),
-        gamma,
-        action_names=ACTION_NAMES,
+    next_state = (idx + succ_h).reshape(-1, N_ACTIONS, 2).astype(np.int32)
+    # the reward of arriving depends on the state arrived in only: one value per state
+    state_rel = np.repeat(rel, N_HEADINGS, axis=0)  # state order: offset-major, then heading
+    state_h = np.tile(np.arange(N_HEADINGS), rel.shape[0])
+    arrival = whale_reward(state_rel, state_h, camera, rewards)[next_state]
+    step_e = rewards.energy_per_wh * energy.step_energy(a_idx, h_idx)  # (H, A)
+    step_e = np.broadcast_to(step_e[None], (rel.shape[0], N_HEADINGS, N_ACTIONS))
+    return WhaleStructure(
+        W,
+        direction,
+        np.ascontiguousarray(next_state),
+        np.ascontiguousarray(arrival, dtype=np.float64),
+        np.ascontiguousarray(step_e.reshape(-1, N_ACTIONS), dtype=np.float64),
     )
-    return WhaleMDP(mdp, W, direction, speed)
+
+
+def build_whale_mdp(
+    window: int,
+    direction: Cell,
+    speed: float,
+    camera: Camera,
+    rewards: WhaleRewardSpec,
+    energy: EnergyModel,
+    gamma: float,
+) -> WhaleMDP:
+    """The relative whale MDP of the module docstring for one course and speed."""
+    return whale_structure(window, direction, camera, rewards, energy).mdp(speed, gamma)
+
+
+# ---------------------------------------------------------------- policies by course
+NORTH: Cell = (0, 1, 0)
+
+
+def canonical_course(direction: Cell) -> tuple[Cell, int]:
+    """(canonical direction, k): a horizontal course is north turned k quarter turns
+    clockwise (north 0, east 1, south 2, west 3, as the headings); a vertical course or
+    none is its own (k = 0)."""
+    if direction[2] != 0 or not any(direction):
+        return direction, 0
+    k = next(h for h in range(N_HEADINGS) if tuple(HEADING_VECTORS[h][:2]) == direction[:2])
+    return NORTH, k
+
+
+def _turn_back(rel: Cell, k: int) -> Cell:
+    """`rel` turned k quarter turns counter-clockwise, (x, y) -> (-y, x) each."""
+    x, y, z = rel
+    for _ in range(k % 4):
+        x, y = -y, x
+    return (x, y, z)
+
+
+@dataclass(frozen=True)
+class WhalePolicy:
+    """The follow policy for one course. The relative MDP is invariant under quarter turns
+    about the vertical (the window is a cube, the camera's view and the actions are relative
+    to the heading, energy does not depend on the heading), so the policy of a course k
+    quarter turns clockwise from north is the north policy read at the state turned back:
+    pi_d(r, h) = pi_N(R^-k r, h - k)."""
+
+    wmdp: WhaleMDP  # solved for the canonical direction
+    policy: NDArray[np.intp]
+    values: NDArray[np.float64] | None  # None from a learner
+    direction: Cell
+    speed: float
+    quarter_turns: int
+
+    def state(self, rel: Cell, heading: int) -> int:
+        """The canonical MDP's state of offset `rel` = vehicle - whale, facing `heading`."""
+        k = self.quarter_turns
+        return self.wmdp.encode(_turn_back(rel, k), (heading - k) % N_HEADINGS)
+
+    def action(self, rel: Cell, heading: int) -> int:
+        return int(self.policy[self.state(rel, heading)])
+
+
+@dataclass
+class _Solved:
+    wmdp: WhaleMDP
+    policy: NDArray[np.intp]
+    values: NDArray[np.float64] | None
+
+
+class WhalePolicies:
+    """Follow policies by course for one mission: the speed-free structure once per
+    canonical direction, each (canonical direction, speed) solved once, warm-started from
+    the values of the nearest speed solved for that direction."""
+
+    def __init__(
+        self,
+        window: int,
+        camera: Camera,
+        rewards: WhaleRewardSpec,
+        energy: EnergyModel,
+        gamma: float,
+    ) -> None:
+        self.window, self.camera, self.rewards = window, camera, rewards
+        self.energy, self.gamma = energy, gamma
+        self._structures: dict[Cell, WhaleStructure] = {}
+        self._solved: dict[tuple[Cell, float], _Solved] = {}
+
+    def has_solved(self) -> bool:
+        return bool(self._solved)
+
+    @staticmethod
+    def library(speed_step: float) -> list[tuple[Cell, float]]:
+        """The horizontal courses every other horizontal one is a quarter turn of: a still
+        whale, and north at each speed level k * speed_step up to 1 cell per step."""
+        levels = round(1.0 / speed_step)
+        return [((0, 0, 0), 0.0)] + [(NORTH, k * speed_step) for k in range(1, levels + 1)]
+
+    def known(self, direction: Cell, speed: float) -> bool:
+        return (canonical_course(direction)[0], speed) in self._solved
+
+    def model(self, direction: Cell, speed: float) -> WhaleMDP:
+        """The canonical MDP of a course, to solve."""
+        canon, _ = canonical_course(direction)
+        st = self._structures.get(canon)
+        if st is None:
+            st = whale_structure(self.window, canon, self.camera, self.rewards, self.energy)
+            self._structures[canon] = st
+        return st.mdp(speed, self.gamma)
+
+    def warm_start(self, direction: Cell, speed: float) -> NDArray[np.float64] | None:
+        """Starting values for a new solve: those of the nearest speed solved for this
+        canonical direction, else those of a still whale (the same in every direction)."""
+        canon, _ = canonical_course(direction)
+        near = [(abs(s - speed), s) for c, s in self._solved if c == canon]
+        if near:
+            return self._solved[(canon, min(near)[1])].values
+        still = [v for (c, _), v in self._solved.items() if not any(c)]
+        return still[0].values if still else None
+
+    def solved(
+        self,
+        wmdp: WhaleMDP,
+        policy: NDArray[np.intp],
+        values: NDArray[np.float64] | None,
+        direction: Cell,
+        final: bool = True,
+    ) -> WhalePolicy:
+        """The policy of a course just solved on `wmdp` (its canonical MDP); kept for reuse
+        when `final` (a solve cut short by the time budget is not)."""
+        if final:
+            self._solved[(wmdp.direction, wmdp.speed)] = _Solved(wmdp, policy, values)
+        k = canonical_course(direction)[1]
+        return WhalePolicy(wmdp, policy, values, direction, wmdp.speed, k)
+
+    def policy(self, direction: Cell, speed: float) -> WhalePolicy:
+        """The solved policy of a course (it must be known)."""
+        canon, k = canonical_course(direction)
+        s = self._solved[(canon, speed)]
+        return WhalePolicy(s.wmdp, s.policy, s.values, direction, speed, k)

@@ -42,7 +42,6 @@ from typing import Any, get_args
 
 from auvplan.adapter.adapter import MissionAdapter, ReplanRecord
 from auvplan.adapter.pipeline import advance_phase
-from auvplan.adapter.whale import dominant_direction
 from auvplan.errors import AuvplanError
 from auvplan.mission.mission import Mission, load_mission
 from auvplan.mission.primitives import Plan, Primitive
@@ -68,6 +67,7 @@ from auvplan.ros.messages import (
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import HEADING_NAMES, Cell
 from auvplan.world.model import WorldModel
+from auvplan.world.whale_course import CourseFilter
 
 NODE_NAME = "auvplan_adapter"
 DEBIAN_PACKAGES = (
@@ -243,7 +243,7 @@ class AdapterCore:
         self.current: PlanMessage | None = None
         self.last_record: ReplanRecord | None = None
         self._base_plan = mission.operator_plan() or self._default_plan()
-        self._whale_key: tuple[Cell, float] | None = None
+        self._course = CourseFilter()
         self._pose_stamp = 0.0  # the newest accepted pose's stamp (0: none yet)
         self.inputs = InputStats()
         self._state = threading.RLock()
@@ -389,15 +389,13 @@ class AdapterCore:
         self.model.see_whale(p.cell, step)
         if self.mission.kind != "whale_tracking" or self.model.whale is None:
             return None
-        direction, speed = dominant_direction(self.model.whale.velocity)
-        key = (direction, round(speed * 2) / 2)
-        if key == self._whale_key:
+        first = self._course.course is None
+        course = self._course.update(self.model.whale.velocity, step)
+        if course is None:
             return None
-        first = self._whale_key is None
-        self._whale_key = key
         if first:
             return f"whale perceived at {list(p.cell)}: follow policy"
-        return f"whale course estimate changed to {list(direction)} at {key[1]} cells/step"
+        return f"whale course estimate changed to {course.describe()}"
 
     def apply_fault(self, f: FaultUpdate) -> str | None:
         """Update the vehicle's health; the cause of a replan, or None if nothing changed."""
@@ -512,9 +510,9 @@ class AdapterCore:
             if base is None:
                 return None, None, f"no plan for a {self.mission.kind} mission", None
             plan = base
-            if snap.model.whale is not None and v.has("camera"):
-                velocity = snap.model.whale.velocity
-                _, _, record = self.adapter.whale_policy(velocity, cause, snap.step)
+            course = self._course.course
+            if snap.model.whale is not None and course is not None and v.has("camera"):
+                _, record = self.adapter.whale_policy(course, cause, snap.step)
         missing = sorted({c for prim in plan.primitives for c in prim.needs if not v.has(c)})
         if missing:
             return None, record, f"the plan needs {', '.join(missing)}, failed", None
