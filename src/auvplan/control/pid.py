@@ -6,7 +6,9 @@ The derivative is of the error as the caller gives it (e' = -r for a heading hel
 constant: the measured rate, so a setpoint step gives no derivative kick). Anti-windup is
 conditional integration (clamping, Astrom & Hagglund 2006, section 3.5): the integral grows
 by k_i e dt only when the output is not saturated, or when the step drives it back
-inside, and |I| <= integral_limit always.
+inside; and only while |e| < integral_band (integral separation: a large step is brought
+in by P and D alone, so the integral holds just the steady disturbance); |I| <=
+integral_limit always.
 """
 
 from __future__ import annotations
@@ -27,13 +29,14 @@ def angle_error(target: float, actual: float) -> float:
 class Pid:
     """One loop's state (the integral I, in the output's unit) and its gains."""
 
-    __slots__ = ("integral", "kd", "ki", "kp", "limit_i")
+    __slots__ = ("band", "integral", "kd", "ki", "kp", "limit_i")
 
     def __init__(self, gains: PidGains) -> None:
         self.kp = gains.kp
         self.ki = gains.ki
         self.kd = gains.kd
         self.limit_i = gains.integral_limit
+        self.band = gains.integral_band
         self.integral = 0.0
 
     def reset(self) -> None:
@@ -52,7 +55,9 @@ class Pid:
         unsat = feedforward + self.kp * error + self.integral + self.kd * error_rate
         u = min(max(unsat, u_min), u_max)
         step = self.ki * error * dt
-        # integrate unless saturated and the error would push further into saturation
-        if (u == unsat) or (unsat > u_max and step < 0.0) or (unsat < u_min and step > 0.0):
+        # integrate inside the band, unless saturated and the error pushes further out
+        inside = abs(error) < self.band
+        free = (u == unsat) or (unsat > u_max and step < 0.0) or (unsat < u_min and step > 0.0)
+        if inside and free:
             self.integral = min(max(self.integral + step, -self.limit_i), self.limit_i)
         return u

@@ -23,12 +23,14 @@ class _Strict(BaseModel):
 
 class PidGains(_Strict):
     """u = u_ff + k_p e + k_i integral(e) + k_d e'; |k_i integral(e)| <= integral_limit
-    (in the output's unit: N or N m)."""
+    (in the output's unit: N or N m); the integral acts only while |e| < integral_band
+    (in the error's unit: rad, m or m/s)."""
 
     kp: _Gain
     ki: _Gain = 0.0
     kd: _Gain = 0.0
     integral_limit: _Gain = 1e6
+    integral_band: Annotated[float, Field(gt=0.0, le=1e6)] = 1e6
 
 
 class LosSpec(_Strict):
@@ -58,9 +60,11 @@ class ControllersSpec(_Strict):
     guidance. control_period_s must be a whole number of the dynamics' dt."""
 
     control_period_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.1
-    heading: PidGains = PidGains(kp=130.0, ki=2.0, kd=130.0, integral_limit=30.0)
-    depth: PidGains = PidGains(kp=300.0, ki=2.0, kd=450.0, integral_limit=100.0)
-    speed: PidGains = PidGains(kp=300.0, ki=20.0, kd=0.0, integral_limit=400.0)
+    heading: PidGains = PidGains(
+        kp=130.0, ki=10.0, kd=130.0, integral_limit=30.0, integral_band=0.1
+    )
+    depth: PidGains = PidGains(kp=300.0, ki=3.0, kd=450.0, integral_limit=100.0, integral_band=0.2)
+    speed: PidGains = PidGains(kp=300.0, ki=20.0, integral_limit=400.0, integral_band=0.25)
     sway_damping_n_per_ms: _Gain = 150.0
     speed_feedforward: bool = True
     los: LosSpec = LosSpec()
