@@ -58,7 +58,7 @@ register_suite("jit", run_jit, "First call (JIT compile or cache load) vs steady
 # list[Row]`` (rows are flat dicts; keys are columns; cfg.quick selects the short form).
 # They are imported here when present, so ``--only replan`` / ``--only scale`` work without
 # any change to this file; a suite that must not run by default registers default=False.
-PLUGIN_MODULES = ("benchmarks.replan", "benchmarks.scale")
+PLUGIN_MODULES = ("benchmarks.replan", "benchmarks.scale", "benchmarks.dynamics")
 
 
 def _load_plugins() -> None:

@@ -191,6 +191,25 @@ def rk4_steps(
         y[3] = _wrap(y[3])
 
 
+@njit(cache=True)
+def _advance(
+    y: NDArray[np.float64],
+    cmd: NDArray[np.float64],
+    limit: NDArray[np.float64],
+    vc: NDArray[np.float64],
+    p: NDArray[np.float64],
+    b: NDArray[np.float64],
+    t_max: NDArray[np.float64],
+    p_max: NDArray[np.float64],
+    dt: float,
+    n_steps: int,
+) -> None:
+    """Clip cmd in place to +-limit (the true health), then rk4_steps."""
+    for i in range(cmd.shape[0]):
+        cmd[i] = min(max(cmd[i], -limit[i]), limit[i])
+    rk4_steps(y, cmd, vc, p, b, t_max, p_max, dt, n_steps)
+
+
 def _vector(value: ArrayLike, n: int, what: str) -> NDArray[np.float64]:
     a = np.asarray(value, dtype=np.float64).reshape(-1)
     if a.shape != (n,) or not np.all(np.isfinite(a)):
@@ -227,6 +246,7 @@ class VehicleModel:
         self.y = np.zeros(N_NAV + self.n_thrusters + 1)
         self.time_s = 0.0
         self._steps = 0
+        self._last_duration = (self.dt, 1)
         self.reset(pose, velocity)
 
     # ------------------------------------------------------------------ state
@@ -287,19 +307,34 @@ class VehicleModel:
     ) -> None:
         """Advance by duration_s (default one dt; must be a whole number of dt) with the
         thrust commands [N] and the current (east, north, down) [m/s] held."""
-        n_steps = 1 if duration_s is None else round(duration_s / self.dt)
-        if n_steps < 1 or (
-            duration_s is not None and abs(n_steps * self.dt - duration_s) > 1e-9 * n_steps
-        ):
-            raise AuvplanError(
-                f"duration_s must be a positive multiple of dt = {self.dt} s; got {duration_s}"
-            )
+        n_steps = 1 if duration_s is None else self._n_steps(duration_s)
         cmd = self._cmd
         cmd[:] = thrust_cmd
-        np.clip(cmd, -self._limit, self._limit, out=cmd)
-        self._vc[:] = current
-        rk4_steps(
-            self.y, cmd, self._vc, self._p, self._b, self._t_max, self._p_max, self.dt, n_steps
+        vc = self._vc
+        vc[:] = current
+        _advance(
+            self.y,
+            cmd,
+            self._limit,
+            vc,
+            self._p,
+            self._b,
+            self._t_max,
+            self._p_max,
+            self.dt,
+            n_steps,
         )
         self._steps += n_steps
         self.time_s = self._steps * self.dt
+
+    def _n_steps(self, duration_s: float) -> int:
+        cached = self._last_duration
+        if duration_s == cached[0]:
+            return cached[1]
+        n_steps = round(duration_s / self.dt)
+        if n_steps < 1 or abs(n_steps * self.dt - duration_s) > 1e-9 * n_steps:
+            raise AuvplanError(
+                f"duration_s must be a positive multiple of dt = {self.dt} s; got {duration_s}"
+            )
+        self._last_duration = (duration_s, n_steps)
+        return n_steps
