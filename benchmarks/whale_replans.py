@@ -19,13 +19,13 @@ import statistics
 import time
 from typing import Any
 
-from benchmarks.common import Config, Row, register_suite
 from auvplan.adapter.adapter import solve
 from auvplan.adapter.whale import WhaleRewardSpec, build_whale_mdp, dominant_direction
 from auvplan.mission.mission import Mission, load_mission
 from auvplan.mission.schema import WhaleMission, parse_mission
 from auvplan.sim.runner import Simulation
 from auvplan.world.model import WhaleTrack
+from benchmarks.common import Config, Row, register_suite
 
 
 def _mission(name: str, speed: float | None) -> Mission:
