@@ -112,8 +112,9 @@ def test_raw_samples_are_differenced_fixes() -> None:
 def test_through_water_velocity() -> None:
     assert through_water_velocity(1.0, 0.0, 0.0, 0.0) == pytest.approx([1.0, 0.0, 0.0])
     assert through_water_velocity(1.0, 0.0, 0.2, math.pi / 2) == pytest.approx([0.0, 1.0, 0.2])
-    # facing east, starboard is south
-    assert through_water_velocity(0.0, 1.0, 0.0, 0.0) == pytest.approx([0.0, -1.0, 0.0])
+    # facing east, port (the body's +y) is north
+    assert through_water_velocity(0.0, 1.0, 0.0, 0.0) == pytest.approx([0.0, 1.0, 0.0])
+    assert through_water_velocity(0.0, 1.0, 0.0, math.pi / 2) == pytest.approx([-1.0, 0.0, 0.0])
 
 
 def test_observer_errors() -> None:

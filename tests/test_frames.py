@@ -115,7 +115,9 @@ def test_yaw_of_each_heading_faces_its_vector() -> None:
 
 def test_angles_and_ros_frames() -> None:
     assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
-    assert wrap_angle(math.pi) == pytest.approx(-math.pi)
+    assert wrap_angle(math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(-math.pi) == pytest.approx(math.pi)  # (-π, π]
+    assert wrap_angle(np.array([0.1, 2 * math.pi + 0.1])) == pytest.approx([0.1, 0.1])
     p = np.array([1.0, 2.0, 3.0])
     assert to_enu(p).tolist() == [1.0, 2.0, -3.0]
     assert to_ned(p).tolist() == [2.0, 1.0, 3.0]

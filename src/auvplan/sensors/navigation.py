@@ -4,6 +4,7 @@ A fix is the true pose plus independent Gaussian noise,
 
     p̂ = p + ε,  ε ~ N(0, diag(σ_x², σ_y², σ_z²)),    ψ̂ = wrap(ψ + η),  η ~ N(0, σ_ψ²),
 
+with wrap(a) = π - ((π - a) mod 2π) into (-π, π] (the dynamics' yaw range), the noise
 drawn from a numpy Generator seeded once (same seed, same fixes); σ = 0 on an axis reports
 it exactly (the pressure sensor's depth is far better than the horizontal fix). The
 positions are in metres on the local frame, the yaw in radians (world/frames.py).
@@ -22,7 +23,7 @@ from auvplan.sensors.camera import SensorError
 
 @dataclass(frozen=True)
 class NavFix:
-    """One navigation fix: position (m) and yaw (rad, in [-π, π)) and the time (s)."""
+    """One navigation fix: position (m) and yaw (rad, in (-π, π]) and the time (s)."""
 
     position: tuple[float, float, float]
     yaw: float
@@ -60,5 +61,5 @@ class Navigation:
         p = np.asarray(position, dtype=np.float64)
         e = self.rng.standard_normal(4)
         q = p + self.sigma_xyz_m * e[:3]
-        y = (yaw + self.sigma_yaw_rad * e[3] + math.pi) % (2 * math.pi) - math.pi
+        y = math.pi - (math.pi - (yaw + self.sigma_yaw_rad * e[3])) % (2 * math.pi)
         return NavFix((float(q[0]), float(q[1]), float(q[2])), float(y), float(t))

@@ -94,12 +94,15 @@ def through_water_velocity(
     surge_mps: float, sway_mps: float, heave_mps: float, yaw: float
 ) -> NDArray[np.float64]:
     """The through-water velocity in the local frame of body velocities surge (forward),
-    sway (to starboard, Fossen's body y) and heave (down) at yaw ψ (from east,
-    counter-clockwise): forward f = (cos ψ, sin ψ), starboard r = (sin ψ, -cos ψ),
+    sway (to port, the body y of auvplan.dynamics) and heave (down) at yaw ψ (from east,
+    counter-clockwise): forward f = (cos ψ, sin ψ), port l = (-sin ψ, cos ψ),
 
-        v_w = surge · f + sway · r + (0, 0, heave)."""
+        v_w = surge · f + sway · l + (0, 0, heave)
+
+    (the kinematics J(ψ) of dynamics/model.py: x' = u cos ψ - v sin ψ, y' = u sin ψ +
+    v cos ψ)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([surge_mps * c + sway_mps * s, surge_mps * s - sway_mps * c, heave_mps])
+    return np.array([surge_mps * c - sway_mps * s, surge_mps * s + sway_mps * c, heave_mps])
 
 
 def _nonneg3(value: float | ArrayLike, name: str) -> NDArray[np.float64]:

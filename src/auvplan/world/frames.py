@@ -8,10 +8,11 @@ one local metric frame, in metres:
 * x points **east**, y points **north**, z is the **depth**, positive **down** (z = 0 is
   the sea surface). With z down this triple is left-handed; it is the grid's own convention
   (a larger cell z is deeper), so a cell and a point read the same way.
-* yaw ψ (radians) is measured from east (+x) towards north (+y), counter-clockwise seen
-  from above: the forward unit vector in the horizontal plane is (cos ψ, sin ψ). ψ = 0
-  faces east, π/2 north, π west, -π/2 south. (A compass bearing, clockwise from north, is
-  π/2 - ψ.)
+* yaw ψ (radians, in (-π, π]) is measured from east (+x) towards north (+y),
+  counter-clockwise seen from above: the forward unit vector in the horizontal plane is
+  (cos ψ, sin ψ). ψ = 0 faces east, π/2 north, π west, -π/2 south. (A compass bearing,
+  clockwise from north, is π/2 - ψ.) The body frame of auvplan.dynamics is x forward,
+  y to port, heave positive down; its kinematics and these conventions are the same.
 * time t is in seconds from the mission's start; velocities are in m/s.
 
 The ROS side (REP-103 "Standard Units of Measure and Coordinate Conventions", REP-105
@@ -95,8 +96,8 @@ def forward_vector(yaw: float | ArrayLike) -> NDArray[np.float64]:
 
 
 def wrap_angle(angle: float | ArrayLike) -> Any:
-    """An angle wrapped into [-π, π): ((a + π) mod 2π) - π."""
-    a = np.mod(np.asarray(angle, dtype=np.float64) + math.pi, 2 * math.pi) - math.pi
+    """An angle wrapped into (-π, π] (the dynamics' yaw range): π - ((π - a) mod 2π)."""
+    a = math.pi - np.mod(math.pi - np.asarray(angle, dtype=np.float64), 2 * math.pi)
     return float(a) if a.ndim == 0 else a
 
 
@@ -115,7 +116,7 @@ def to_ned(points: ArrayLike) -> NDArray[np.float64]:
 
 def yaw_to_ned(yaw: float) -> float:
     """A local yaw (from east, counter-clockwise) as a NED yaw (from north, clockwise):
-    π/2 - ψ, wrapped into [-π, π)."""
+    π/2 - ψ, wrapped into (-π, π]."""
     return float(wrap_angle(math.pi / 2 - yaw))
 
 
