@@ -100,6 +100,38 @@ def test_tracks_a_tide() -> None:
     assert max(errors[600:]) < 0.05
 
 
+def test_update_is_the_matrix_kalman_filter() -> None:
+    """The per-axis scalar update equals the textbook matrix form (module's equations)."""
+    sig_p, sig_w, q, prior = np.array([0.3, 0.5, 0.1]), 0.04, 1e-3, 0.8
+    obs = CurrentObserver(sig_p, sigma_model_mps=sig_w, current_walk=q, prior_sigma_mps=prior)
+    rng = np.random.default_rng(2)
+    z0 = rng.normal(size=3)
+    obs.update(z0, np.zeros(3), 0.0)
+    x = np.stack([z0, np.zeros(3)], axis=1)  # (3, 2)
+    P = np.zeros((3, 2, 2))
+    P[:, 0, 0], P[:, 1, 1] = sig_p**2, prior**2
+    t, H = 0.0, np.array([[1.0, 0.0]])
+    for _ in range(50):
+        dt = float(rng.uniform(0.05, 2.0))
+        t += dt
+        z, vw = rng.normal(size=3) * 3, rng.normal(size=3)
+        est = obs.update(z, vw, t)
+        F = np.array([[1.0, dt], [0.0, 1.0]])
+        Q = np.diag([sig_w**2 * dt**2, q**2 * dt])
+        for i in range(3):
+            xm = F @ x[i] + np.array([vw[i] * dt, 0.0])
+            Pm = F @ P[i] @ F.T + Q
+            S = (H @ Pm @ H.T)[0, 0] + sig_p[i] ** 2
+            K = (Pm @ H.T)[:, 0] / S
+            x[i] = xm + K * (z[i] - xm[0])
+            A = np.eye(2) - np.outer(K, H[0])
+            P[i] = A @ Pm @ A.T + sig_p[i] ** 2 * np.outer(K, K)
+        assert np.allclose(est.velocity, x[:, 1], rtol=1e-10, atol=1e-12)
+        assert np.allclose(est.variance, P[:, 1, 1], rtol=1e-10, atol=1e-15)
+    assert obs.P is not None and np.allclose(obs.P, P, rtol=1e-10, atol=1e-15)
+    assert obs.x is not None and np.allclose(obs.x, x, rtol=1e-10, atol=1e-12)
+
+
 def test_raw_samples_are_differenced_fixes() -> None:
     obs = CurrentObserver(0.1, sigma_model_mps=0.01)
     obs.update((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)

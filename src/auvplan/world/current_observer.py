@@ -160,27 +160,43 @@ class CurrentObserver:
             raise ObserverError("sigma_position_m: must be > 0 (the filter divides by it)")
         self.prior_var = float(prior_sigma_mps) ** 2
         self.scale = float(confidence_scale_mps)
-        self.x: NDArray[np.float64] | None = None  # (3, 2): (p, c) per axis
-        self.P = np.zeros((3, 2, 2))
+        self._r = [float(v) for v in self.r]
+        self._sw2 = [float(v) for v in self.sw2]
+        self._q2 = [float(v) for v in self.q2]
+        # per axis [p, c, P_pp, P_pc, P_cc]; plain floats: one fix costs a few µs
+        self._s: list[list[float]] | None = None
         self.t = 0.0
         self.n = 0
-        self._last_fix: NDArray[np.float64] | None = None
+        self._last_fix: tuple[float, float, float] | None = None
 
     def reset(self) -> None:
         """Forget everything (a new dive)."""
-        self.x = None
+        self._s = None
         self.n = 0
         self._last_fix = None
 
     @property
+    def x(self) -> NDArray[np.float64] | None:
+        """The state (3, 2): (p, c) per axis; None before the first fix."""
+        return None if self._s is None else np.array([[a[0], a[1]] for a in self._s])
+
+    @property
+    def P(self) -> NDArray[np.float64] | None:
+        """The covariance (3, 2, 2) per axis; None before the first fix."""
+        if self._s is None:
+            return None
+        return np.array([[[a[2], a[3]], [a[3], a[4]]] for a in self._s])
+
+    @property
     def estimate(self) -> CurrentEstimate:
         """The current belief (still water with the prior's variance before any fix)."""
-        if self.x is None:
+        if self._s is None:
             prior = (self.prior_var,) * 3
             return CurrentEstimate((0.0, 0.0, 0.0), prior, confidence_of(prior, self.scale), 0.0, 0)
-        var = self.P[:, 1, 1]
+        a, b, c = self._s
+        var = (a[4], b[4], c[4])
         return CurrentEstimate(
-            _vec(self.x[:, 1]), _vec(var), confidence_of(var, self.scale), self.t, self.n
+            (a[1], b[1], c[1]), var, confidence_of(var, self.scale), self.t, self.n
         )
 
     def update(
@@ -188,41 +204,50 @@ class CurrentObserver:
     ) -> CurrentEstimate:
         """One navigation fix z (m) at time t (s), the vehicle having moved through the
         water at `through_water` v_w (m/s, local frame) since the last fix: predict, then
-        update (the module's equations). The first fix only sets the position."""
-        z = np.asarray(measured_position, dtype=np.float64)
-        vw = np.asarray(through_water, dtype=np.float64)
-        if z.shape != (3,) or vw.shape != (3,) or not np.all(np.isfinite(np.r_[z, vw, t])):
-            raise ObserverError(
-                "update: measured_position and through_water must be three finite numbers"
-            )
-        if self.x is None or self._last_fix is None:
-            self.x = np.stack([z, np.zeros(3)], axis=1)
-            self.P = np.zeros((3, 2, 2))
-            self.P[:, 0, 0] = self.r
-            self.P[:, 1, 1] = self.prior_var
-            self.t, self.n, self._last_fix = float(t), 1, z
+        update (the module's equations, written out for the 2 x 2 case per axis: with
+        P⁻ = F P Fᵀ + Q, K = (P⁻_pp, P⁻_pc) / (P⁻_pp + R) and A = I - K H the Joseph form
+        gives P_pp = (1 - K_p)² P⁻_pp + K_p² R, P_pc = (1 - K_p)(P⁻_pc - K_c P⁻_pp) +
+        K_p K_c R, P_cc = K_c² P⁻_pp - 2 K_c P⁻_pc + P⁻_cc + K_c² R). The first fix only
+        sets the position."""
+        zx, zy, zz = (float(v) for v in _three(measured_position, "measured_position"))
+        vw = _three(through_water, "through_water")
+        t = float(t)
+        if not math.isfinite(t):
+            raise ObserverError(f"update: t must be finite, got {t!r}")
+        z = (zx, zy, zz)
+        if self._s is None or self._last_fix is None:
+            self._s = [[z[i], 0.0, self._r[i], 0.0, self.prior_var] for i in range(3)]
+            self.t, self.n, self._last_fix = t, 1, z
             return self.estimate
-        dt = float(t) - self.t
+        dt = t - self.t
         if not dt > 0:
             raise ObserverError(f"update: time must increase, got t={t!r} after {self.t!r}")
-        F = np.array([[1.0, dt], [0.0, 1.0]])
-        x = self.x @ F.T
-        x[:, 0] += vw * dt
-        P = F @ self.P @ F.T
-        P[:, 0, 0] += self.sw2 * dt * dt
-        P[:, 1, 1] += self.q2 * dt
-        S = P[:, 0, 0] + self.r
-        K = P[:, :, 0] / S[:, None]  # (3, 2)
-        x = x + K * (z - x[:, 0])[:, None]
-        IKH = np.eye(2) - K[:, :, None] * np.array([1.0, 0.0])[None, None, :]
-        P = IKH @ P @ np.transpose(IKH, (0, 2, 1)) + self.r[:, None, None] * (
-            K[:, :, None] * K[:, None, :]
-        )
-        self.x, self.P, self.t, self.n = x, P, float(t), self.n + 1
-        sample = (z - self._last_fix) / dt - vw
-        svar = 2.0 * self.r / (dt * dt) + self.sw2
-        mid = 0.5 * (z + self._last_fix)
-        self._last_fix = z
+        last = self._last_fix
+        sample, svar, mid = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        for i in range(3):
+            p, c, ppp, ppc, pcc = self._s[i]
+            r = self._r[i]
+            # predict
+            p = p + (c + vw[i]) * dt
+            ppp = ppp + 2.0 * dt * ppc + dt * dt * pcc + self._sw2[i] * dt * dt
+            ppc = ppc + dt * pcc
+            pcc = pcc + self._q2[i] * dt
+            # update
+            k_p = ppp / (ppp + r)
+            k_c = ppc / (ppp + r)
+            innov = z[i] - p
+            p, c = p + k_p * innov, c + k_c * innov
+            self._s[i] = [
+                p,
+                c,
+                (1.0 - k_p) ** 2 * ppp + k_p * k_p * r,
+                (1.0 - k_p) * (ppc - k_c * ppp) + k_p * k_c * r,
+                k_c * k_c * ppp - 2.0 * k_c * ppc + pcc + k_c * k_c * r,
+            ]
+            sample[i] = (z[i] - last[i]) / dt - vw[i]
+            svar[i] = 2.0 * r / (dt * dt) + self._sw2[i]
+            mid[i] = 0.5 * (z[i] + last[i])
+        self.t, self.n, self._last_fix = t, self.n + 1, z
         e = self.estimate
         return CurrentEstimate(
             e.velocity,
@@ -230,10 +255,24 @@ class CurrentObserver:
             e.confidence,
             e.t,
             e.samples,
-            sample=_vec(sample),
-            sample_variance=_vec(svar),
-            sample_point=_vec(mid),
+            sample=(sample[0], sample[1], sample[2]),
+            sample_variance=(svar[0], svar[1], svar[2]),
+            sample_point=(mid[0], mid[1], mid[2]),
         )
+
+
+def _three(value: ArrayLike, name: str) -> tuple[float, float, float]:
+    """Three finite floats (a tuple or list is read without numpy)."""
+    if isinstance(value, tuple | list) and len(value) == 3:
+        a, b, c = (float(v) for v in value)
+    else:
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.shape != (3,):
+            raise ObserverError(f"update: {name} must be three finite numbers, got {value!r}")
+        a, b, c = float(arr[0]), float(arr[1]), float(arr[2])
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        raise ObserverError(f"update: {name} must be three finite numbers, got {value!r}")
+    return (a, b, c)
 
 
 @dataclass(frozen=True)
