@@ -31,6 +31,7 @@ from auvplan.ocean import (
     strength_to_speed,
 )
 from auvplan.world.frames import MapFrame
+from auvplan.world.objects import Current
 
 S = 5.0  # cell size, m
 DT = 10.0  # step, s
@@ -63,6 +64,19 @@ def test_box_from_cells_covers_the_cells_and_maps_strength() -> None:
     assert box.velocity_mps == pytest.approx((-0.4, 0.0, 0.0))
     lo, hi = MapFrame(S, (30, 30, 30)).cell_box_m((10, 2, 22), (14, 8, 29))
     assert cell_box_to_metres((10, 2, 22), (14, 8, 29), S) == (tuple(lo), tuple(hi))
+
+
+def test_a_grid_current_object_converts_as_it_is() -> None:
+    """world.objects.Current (box of cells, direction as a cell vector, strength)."""
+    grid = Current(lo=(10, 2, 22), hi=(14, 8, 29), direction=(-1, 0, 0), strength=0.8)
+    box = box_current(
+        grid.lo, grid.hi, grid.direction, cell_size_m=S, step_seconds=DT, strength=grid.strength
+    )
+    assert box == _grid_box()
+    down = box_current(
+        (0, 0, 0), (1, 1, 1), (0, 0, 1), cell_size_m=S, step_seconds=DT, strength=1.0
+    )
+    assert down.velocity_mps == (0.0, 0.0, 0.5)  # grid +z is deeper, the frame's +z too
 
 
 def test_box_at_cell_centres_matches_the_grid() -> None:
