@@ -188,7 +188,7 @@ def test_rk4_converges_at_fourth_order() -> None:
     assert errs[1] < 1e-5  # at the default dt, 40 s of manoeuvring: a few micrometres
 
 
-def test_halving_dt_changes_a_trajectory_by_less_than_a_millimetre() -> None:
+def test_halving_dt_changes_a_trajectory_by_less_than_a_tenth_of_a_millimetre() -> None:
     """The documented tolerance (docs/dynamics.md): 40 s, random commands in a current."""
 
     def run(dt: float) -> np.ndarray:
@@ -197,7 +197,7 @@ def test_halving_dt_changes_a_trajectory_by_less_than_a_millimetre() -> None:
             m.step(c, (0.2, -0.1, 0.0), 0.4)
         return m.y[:3].copy()
 
-    assert float(np.max(np.abs(run(0.05) - run(0.025)))) < 1e-3
+    assert float(np.max(np.abs(run(0.05) - run(0.025)))) < 1e-4
 
 
 def test_same_inputs_same_trajectory_bit_for_bit() -> None:

@@ -108,7 +108,8 @@ class DynamicsSpec(_Strict):
     thruster_time_constant_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.2
     power_exponent: Annotated[float, Field(ge=1.0, le=3.0)] = 1.5
     hotel_power_w: Annotated[float, Field(ge=0.0, le=1e6)] = 200.0
-    dt_s: Annotated[float, Field(gt=0.0, le=0.5)] = 0.05
+    dt_s: Annotated[float, Field(gt=0.0, le=0.2)] = 0.05  # RK4 stays well inside its
+    # stability region up to here (docs/dynamics.md, "Integrator")
 
     @model_validator(mode="after")
     def _check(self) -> DynamicsSpec:
