@@ -23,7 +23,7 @@ import numpy as np
 from auvplan.control.autopilot import Autopilot
 from auvplan.control.loop import run_closed_loop
 from auvplan.control.los import LosGuidance
-from auvplan.dynamics import DynamicsSpec, VehicleModel
+from auvplan.dynamics import DynamicsSpec, Nav, VehicleModel
 from auvplan.dynamics.model import rk4_steps
 from benchmarks.common import Config, Row, interleaved, median, register_suite
 
@@ -64,7 +64,7 @@ def _cases(sim_s: float) -> dict[str, Callable[[], object]]:
         ap = Autopilot(spec)
         g = LosGuidance([(0, 0, 10), (200, 0, 10), (200, 150, 12), (0, 150, 12), (0, 0, 10)])
 
-        def law(n):  # type: ignore[no-untyped-def]
+        def law(n: Nav) -> np.ndarray:
             return ap.follow(n, g)[0]
 
         run_closed_loop(m, law, sim_s, PERIOD, (0.0, 0.15, 0.0), record=False)

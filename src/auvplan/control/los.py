@@ -5,7 +5,7 @@ alpha_k = atan2(y_k+1 - y_k, x_k+1 - x_k) (from east, counter-clockwise, as the 
 
     s = (x - x_k) cos alpha_k + (y - y_k) sin alpha_k      along-track distance [m]
     e = -(x - x_k) sin alpha_k + (y - y_k) cos alpha_k     cross-track error [m], > 0 left
-    psi_d = alpha_k - atan((e + sigma y_int) / Delta)       (Fossen 2011, eq. 10.73; ILOS)
+    psi_d = alpha_k - atan((e + sigma y_int) / Delta)       (Fossen 2011, ch. 10.3; ILOS)
     y_int' = Delta e / ((e + sigma y_int)^2 + Delta^2)      (Borhaug et al. 2008)
 
 with lookahead Delta and integral gain sigma (sigma = 0: Fossen's plain LOS,

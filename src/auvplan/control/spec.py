@@ -34,7 +34,7 @@ class PidGains(_Strict):
 
 
 class LosSpec(_Strict):
-    """Line-of-sight path following (Fossen 2011, section 10.3.2; the integral form of
+    """Line-of-sight path following (Fossen 2011, ch. 10.3; the integral form of
     Borhaug, Pavlov and Pettersen 2008)."""
 
     lookahead_m: Annotated[float, Field(gt=0.0, le=1e4)] = 3.0

@@ -1,7 +1,7 @@
 """Station keeping (hover): hold a point in the horizontal plane.
 
 A PD law on the position error expressed in the body frame, with a bounded integral that
-takes up a steady current's drag (Fossen 2011, section 12.2, dynamic positioning):
+takes up a steady current's drag (the PID form of dynamic positioning, Fossen 2011 ch. 12):
 
     e_b = R(psi)^T (p_d - p),  R(psi) = [[cos psi, -sin psi], [sin psi, cos psi]]
     (X, Y) = k_p e_b + R(psi)^T I - k_d (u, v),   I' = k_i (p_d - p),  |I| <= I_max

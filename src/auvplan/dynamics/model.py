@@ -10,7 +10,8 @@ z_ros = -z, yaw_ros = psi; to NED: north = y, east = x, down = z, yaw_ned = pi/2
 State y = (x, y, z, psi, u, v, w, r, T_1..T_n, E): pose eta, body velocity nu over
 ground, actual thrusts T [N] and electrical energy E [J]. Inputs held over a step: the
 thrust commands T_c [N] and the water's velocity V_c = (east, north, down) [m/s] in the
-local frame. The right-hand side (Fossen 2011, eqs. 2.40, 6.3 and 10.3's relative form):
+local frame. The right-hand side (Fossen 2011: kinematics ch. 2, the manoeuvring model ch. 6-7,
+the relative-velocity form for a current ch. 8.3):
 
     eta'  = J(psi) nu:  x' = u cos psi - v sin psi,  y' = u sin psi + v cos psi,
                         z' = w,  psi' = r

@@ -2,8 +2,8 @@
 
 Every number is an assumed value for a LUMA-sized hybrid ROV (about 150 kg, 1.5 x 1.0 x
 0.8 m, five 1000 W thrusters, thesis chapter 2.3); docs/dynamics.md gives each one's
-source. The manoeuvring model (``auvplan.dynamics.model``) is Fossen's (2011, eq. 6.3 with
-the relative-velocity form of section 10.3):
+source. The manoeuvring model (``auvplan.dynamics.model``) is Fossen's (2011, ch. 6-7, with
+the relative-velocity form for a current of ch. 8.3):
 
     M nu_r' + C(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau = B T
 

@@ -6,7 +6,7 @@ thrust T ~ n^2, so P ~ |T|^1.5):
 
     P(T) = P_max (|T| / T_max)^k,   k = 1.5,  P_max = 1000 W (LUMA, thesis 2.3)
 
-Allocation (Fossen 2011, section 12.3.1, the weighted generalised inverse): with health
+Allocation (Fossen 2011, ch. 12.3, the weighted generalised inverse): with health
 h_i in [0, 1] (the fraction of its thrust thruster i can still give) and limits
 L_i = h_i T_max,i, the unconstrained allocation minimises sum_i (T_i / L_i)^2 subject
 to B T = tau:
