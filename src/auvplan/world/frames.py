@@ -41,9 +41,10 @@ with it. With ``world.units: m`` a file gives metres, used as they are. The map 
 Default cell size: 5 m. The thesis's step is 10 s and one simple action moves one cell, so
 the cell is what the vehicle covers in a step at its cruise speed: 0.5 m/s (about 1 knot, a
 typical survey speed of a small inspection ROV/AUV such as LUMA, whose 5 x 1000 W thrusters
-push a hull of about 1 m) gives 5 m. A 5 m cell also holds the hull with a few hull lengths
-of margin, so "the next cell is free" is a meaningful check, and a 30-cell world is a
-150 m box, the scale of an intake pipeline inspection.
+push a hull of about 1 m; half the dynamics model's top surge speed of 1.0 m/s) gives 5 m.
+A 5 m cell also holds the hull with a few hull lengths of margin, so "the next cell is
+free" is a meaningful check, and a 30-cell world is a 150 m box, the scale of an intake
+pipeline inspection.
 """
 
 from __future__ import annotations
