@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pydantic import ValidationError
 from scipy.integrate import quad
 
@@ -303,3 +305,37 @@ def test_health_is_checked() -> None:
         VehicleModel().set_health([1, 1, 1, 1, 1.5])
     with pytest.raises(AuvplanError, match="health"):
         ThrustAllocator(SPEC, [1, 1, 1])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    health=st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5),
+    tau=st.lists(st.floats(-2000.0, 2000.0), min_size=4, max_size=4),
+)
+def test_allocation_never_exceeds_the_limits_and_is_exact_when_feasible(
+    health: list[float], tau: list[float]
+) -> None:
+    al = ThrustAllocator(SPEC, health)
+    t = al.allocate(tau)
+    assert np.all(np.abs(t) <= al.limit + 1e-9)
+    # a force well inside what each axis can give alone, on a full-rank set, is met exactly
+    if min(health) > 0.05:
+        small = np.asarray(tau) * 1e-4 * min(health)
+        assert al.achieved(al.allocate(small)) == pytest.approx(small, abs=1e-9)
+
+
+def test_all_thrusters_failed_gives_nothing() -> None:
+    al = ThrustAllocator(SPEC, np.zeros(5))
+    assert np.all(al.allocate([100.0, 100.0, 100.0, 100.0]) == 0.0)
+    assert max(max_speed(SPEC, np.zeros(5)).forces) == 0.0
+
+
+def test_state_round_trip_replays_the_same_future() -> None:
+    m = VehicleModel(pose=(1.0, 2.0, 10.0, 0.5))
+    hold(m, [50, 80, 20, 20, 10], 5.0)
+    saved, t0 = m.state(), m.time_s
+    hold(m, [10, 30, 0, 0, 0], 5.0, (0.1, 0.0, 0.0))
+    after = m.state()
+    m.set_state(saved, t0)
+    hold(m, [10, 30, 0, 0, 0], 5.0, (0.1, 0.0, 0.0))
+    assert np.array_equal(m.state(), after) and m.time_s == pytest.approx(10.0)

@@ -28,7 +28,7 @@ along_track_m that stops growing.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -39,8 +39,7 @@ from auvplan.errors import AuvplanError
 __all__ = ["LosGuidance", "PathStatus"]
 
 
-@dataclass(frozen=True, slots=True)
-class PathStatus:
+class PathStatus(NamedTuple):
     """What the guidance wants now and how far along the path the vehicle is."""
 
     heading_rad: float

@@ -263,6 +263,17 @@ class VehicleModel:
         self.time_s = 0.0
         self._steps = 0
 
+    def state(self) -> NDArray[np.float64]:
+        """A copy of the whole state y = (x, y, z, psi, u, v, w, r, T_1..T_n, E)."""
+        return self.y.copy()
+
+    def set_state(self, y: ArrayLike, time_s: float | None = None) -> None:
+        """Restore a state from `state()` (and the clock, when given)."""
+        self.y[:] = _vector(y, self.y.shape[0], "state")
+        if time_s is not None:
+            self._steps = round(time_s / self.dt)
+            self.time_s = self._steps * self.dt
+
     def nav(self) -> Nav:
         """The pose and velocity now (as a navigation filter would report them, exactly)."""
         return Nav(*self.y[:N_NAV].tolist())
