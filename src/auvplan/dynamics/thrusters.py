@@ -37,7 +37,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linprog
 
 from auvplan.dynamics.params import DynamicsSpec
 from auvplan.errors import AuvplanError
@@ -194,6 +193,8 @@ def max_force(spec: DynamicsSpec, dof: int, sign: float, health: ArrayLike) -> f
     """The largest force (N; N m in yaw) in `dof` along `sign`, the others held: zero, and
     heave at B_net when it is not `dof` (module docstring's linear programme). 0 when
     the thrusters left cannot give it without also pushing another way."""
+    from scipy.optimize import linprog  # imported here: scipy.optimize is slow to import
+
     b = spec.allocation_matrix()
     h = np.asarray(health, dtype=np.float64).reshape(-1)
     if h.shape != (spec.n_thrusters,) or np.any((h < 0) | (h > 1)):
