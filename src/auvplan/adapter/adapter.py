@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from auvplan.adapter.budget import Region, planning_region
+from auvplan.adapter.budget import MB, Region, planning_region, region_of, widening_regions
+from auvplan.adapter.heuristic import pipeline_heuristic
 from auvplan.adapter.pipeline import (
     PipelineMDP,
     PipelineModelCache,
@@ -31,8 +32,16 @@ from auvplan.adapter.pipeline import (
     SensorLevels,
 )
 from auvplan.adapter.record import ReplanRecord
+from auvplan.adapter.search import search_path
 from auvplan.adapter.whale import WhalePolicies, WhalePolicy, WhaleRewardSpec
-from auvplan.mdp import TabularMDP, policy_iteration, prioritized_sweeping, value_iteration
+from auvplan.mdp import (
+    TabularMDP,
+    lao_star,
+    lrtdp,
+    policy_iteration,
+    prioritized_sweeping,
+    value_iteration,
+)
 from auvplan.mdp._budget import TIME_LIMIT
 from auvplan.mdp.learners import dyna_q, q_learning
 from auvplan.mission.mission import Mission
@@ -45,6 +54,7 @@ from auvplan.world.whale_course import SPEED_STEP, Course
 
 PIPELINE_SENSORS = ("camera", "imaging_sonar")
 LEARNERS = ("q_learning", "dyna_q")
+GOAL_DIRECTED = ("lrtdp", "lao_star")
 GS_START = "lower-bound"
 
 
@@ -78,14 +88,26 @@ def solve(
     V0: Any = None,
     progress: Callable[[int], None] | None = None,
     time_limit_s: float | None = None,
+    heuristic: NDArray[np.float64] | None = None,
 ) -> Solution:
     """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`);
     `progress` receives the steps done by a learner (planners ignore it); `time_limit_s`
-    bounds the solve (None: no bound), and ``out_of_time`` says it stopped the solver."""
+    bounds the solve (None: no bound), and ``out_of_time`` says it stopped the solver.
+
+    The goal-directed planners (``lrtdp``, ``lao_star``) solve from `start` with the
+    admissible `heuristic` (adapter/heuristic.py); their policy is -1 on the states they
+    never reached. Without a heuristic (the whale MDP, whose policy is needed on every
+    state) they are replaced by value iteration with symmetric Gauss-Seidel sweeps."""
     alg, t = spec.algorithm, time_limit_s
-    if alg in ("value_iteration", "gauss_seidel"):
+    if alg in GOAL_DIRECTED and heuristic is not None:
+        if alg == "lrtdp":
+            g = lrtdp(mdp, start, heuristic, epsilon=spec.epsilon, seed=seed, time_limit_s=t)
+        else:
+            g = lao_star(mdp, start, heuristic, epsilon=spec.epsilon, time_limit_s=t)
+        return Solution(g.policy, g.V, g.iterations, g.stopped_by == TIME_LIMIT)
+    if alg in ("value_iteration", "gauss_seidel", *GOAL_DIRECTED):
         kw: dict[str, Any] = {"V0": V0}
-        if alg == "gauss_seidel":  # symmetric sweeps, rising from a lower bound of V*
+        if alg != "value_iteration":  # symmetric sweeps, rising from a lower bound of V*
             kw = {"variant": "symmetric-gauss-seidel", "V0": GS_START}
         r = value_iteration(mdp, epsilon=spec.epsilon, max_iter=spec.max_iter, time_limit_s=t, **kw)
     elif alg == "policy_iteration":
@@ -133,10 +155,17 @@ def warm_up(spec: Any) -> None:
         pr = np.full((2, 2, k), 1.0 / k)
         mdp = TabularMDP(ns, pr, np.array([[0.0, 1.0], [0.0, 0.0]]), 0.9, np.array([False, True]))
         solve(mdp, spec.model_copy(update={"learning_steps": 10}), 0, 0)
+        if spec.algorithm in GOAL_DIRECTED:  # V* = (1, 0): h = (10, 0) is admissible
+            solve(mdp, spec, 0, 0, heuristic=np.array([10.0, 0.0]))
 
 
 class MissionAdapter:
     """Replans a mission from the world model with the algorithm of the mission file."""
+
+    #: Widen a planning region that has no plan (adapter/budget.py). False gives the
+    #: fixed-box adapter of before, which reported "no plan" whenever the way round lay
+    #: outside the margin: a peer for benchmarks/large_worlds.py, not a mission setting.
+    widening: bool = True
 
     def __init__(
         self, mission: Mission, seed: int = 0, learning_progress: ProgressFactory | None = None
@@ -148,6 +177,7 @@ class MissionAdapter:
         self._warm: NDArray[np.float64] | None = None
         self._warm_key: object = None
         self._cache: PipelineModelCache | None = None
+        self._kept: tuple[int, Region] | None = None
         self._calls = 0
         warm_up(self.spec)
 
@@ -168,7 +198,12 @@ class MissionAdapter:
         self, model: WorldModel, vehicle: VehicleState, phase: int, cause: str, step: int
     ) -> ReplanResult:
         """A plan from the vehicle's state to the pipeline's end, within the call's time
-        and memory budgets (see the module docstring), or None and why there is none."""
+        and memory budgets (see the module docstring), or None and why there is none.
+
+        Completeness: a region whose model has no plan is widened (adapter/budget.py), up
+        to the whole grid, before the adapter says that no plan reaches the end; when the
+        coarse search (adapter/search.py) proves that no path of free cells leads there,
+        it says so at once."""
         t0 = time.perf_counter()
         sensor = self.sensor_levels(vehicle)
         if sensor is None or not vehicle.has("thrusters"):
@@ -179,14 +214,127 @@ class MissionAdapter:
         region, refusal = self._region(cache, model, sensor, phase, vehicle.cell)
         if region is None:
             return self._infeasible(cause, step, t0, 0, refusal)
+        region = self._kept_region(model, phase, vehicle.cell) or region
+        result, widen = self._plan_in(cache, region, model, vehicle, sensor, phase, cause, step, t0)
+        if widen and self.widening:
+            result = self._widen(
+                cache, region, result, model, vehicle, sensor, phase, cause, step, t0
+            )
+        return result
+
+    def _plan_in(
+        self,
+        cache: PipelineModelCache,
+        region: Region,
+        model: WorldModel,
+        vehicle: VehicleState,
+        sensor: SensorLevels,
+        phase: int,
+        cause: str,
+        step: int,
+        t0: float,
+    ) -> tuple[ReplanResult, bool]:
+        """Build (or patch) and solve the model of `region`; the result, and whether a wider
+        region should be tried (the policy reached no end, and not for lack of time)."""
         pm = cache.mdp(model, sensor, phase, vehicle.cell, region.boxes)
         s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
         warm = self._warm if self._warm_key == cache.key else None
         seed = self.seed + self._calls
-        sol = solve(pm.mdp, self.spec, s0, seed, warm, self._progress(), self._time_left(t0))
+        h = None
+        if self.spec.algorithm in GOAL_DIRECTED:
+            K = pm.mdp.next_state.shape[2]
+            h = pipeline_heuristic(pm, cache.rewards, cache.energy, K)
+        left = self._time_left(t0)
+        sol = solve(pm.mdp, self.spec, s0, seed, warm, self._progress(), left, heuristic=h)
         self._calls += 1
         self._warm, self._warm_key = sol.V, cache.key
         return self._pipeline_result(pm, sol, s0, model, vehicle, sensor, region, cause, step, t0)
+
+    def _kept_region(self, model: WorldModel, phase: int, cell: Cell) -> Region | None:
+        """The widened region of an earlier replan of this phase, if it still holds the
+        vehicle and fits the memory limit (so its cached model is patched, not rebuilt)."""
+        kept = self._kept
+        if kept is None or kept[0] != phase:
+            return None
+        region = kept[1]
+        if region.boxes[0].local_index(np.asarray(cell)) < 0:
+            return None
+        K = 2 if model.has_currents() else 1
+        fresh = region_of(region.boxes, region.margin, K, self.spec)
+        return fresh if fresh.bytes <= self.spec.memory_limit_mb * MB else None
+
+    def _widen(
+        self,
+        cache: PipelineModelCache,
+        region: Region,
+        last: ReplanResult,
+        model: WorldModel,
+        vehicle: VehicleState,
+        sensor: SensorLevels,
+        phase: int,
+        cause: str,
+        step: int,
+        t0: float,
+    ) -> ReplanResult:
+        """Widen the region that had no plan (adapter/budget.py's ladder) until one has a
+        plan; or say why none is found: no path exists, or the memory limit or the time
+        budget stopped the widening, or even the whole grid has none."""
+        found = search_path(cache.grid, model, cache.pipeline, phase, vehicle.cell, sensor.view)
+        if found.unreachable is not None:
+            goal = (
+                "the entrance" if found.unreachable == 0 else f"the end of leg {found.unreachable}"
+            )
+            reason = (
+                f"no plan exists in the world model: no path of cells not known to be "
+                f"blocked leads from the vehicle's cell {vehicle.cell} to {goal} of the pipeline"
+            )
+            return self._retag(last, t0, reason)
+        K = 2 if model.has_currents() else 1
+        tried = {_boxes_key(region.boxes)}
+        rungs = widening_regions(
+            cache.grid,
+            cache.pipeline,
+            phase,
+            vehicle.cell,
+            K,
+            self.spec,
+            region.margin,
+            found.extra,
+        )
+        limit = self.spec.memory_limit_mb * MB
+        for wider in rungs:
+            key = _boxes_key(wider.boxes)
+            if key in tried:
+                continue
+            tried.add(key)
+            if wider.bytes > limit:
+                reason = (
+                    f"{last.reason}, in the widest planning region within "
+                    f"adapter.memory_limit_mb = {self.spec.memory_limit_mb:g} "
+                    f"({last.record.n_states} states; the next wider one, "
+                    f"{wider.n_states} states, would need about {wider.bytes / MB:.0f} MB); "
+                    "raise adapter.memory_limit_mb to look farther"
+                )
+                return self._retag(last, t0, reason)
+            if self._time_left(t0) <= 0.0:
+                reason = self._time_reason("while the planning region was being widened")
+                return self._retag(last, t0, reason)
+            result, widen = self._plan_in(
+                cache, wider, model, vehicle, sensor, phase, cause, step, t0
+            )
+            if not widen:
+                if result.plan is not None:
+                    self._kept = (phase, wider)
+                return result
+            last = result
+        return self._retag(last, t0, f"{last.reason}, even on the whole map")
+
+    def _retag(self, result: ReplanResult, t0: float, reason: str) -> ReplanResult:
+        """The no-plan result with `reason`, timed to now."""
+        r = result.record
+        record = self._record(r.cause, r.step, t0, r.n_states, 0, False, None, r.region)
+        record.iterations, record.budget_ran_out = r.iterations, r.budget_ran_out
+        return ReplanResult(None, record, reason)
 
     def _pipeline_result(
         self,
@@ -200,9 +348,10 @@ class MissionAdapter:
         cause: str,
         step: int,
         t0: float,
-    ) -> ReplanResult:
+    ) -> tuple[ReplanResult, bool]:
         """The plan of the solution's greedy policy, if its rollout reaches the end and the
-        battery allows it."""
+        battery allows it; and whether a wider region may still have a plan (the rollout
+        reached no end, and not because the time ran out)."""
         steps = rollout(pm.mdp, sol.policy, s0, self.spec.max_plan_steps)
         n = pm.mdp.n_states
         note = region.describe()
@@ -215,7 +364,7 @@ class MissionAdapter:
                     f" (the end is at least {need} steps away, more than "
                     f"adapter.max_plan_steps = {self.spec.max_plan_steps})"
                 )
-            return self._infeasible(cause, step, t0, n, reason, sol, note)
+            return self._infeasible(cause, step, t0, n, reason, sol, note), not sol.out_of_time
         planned = planned_steps(pm, steps, vehicle.cell, vehicle.heading)
         energy = self._plan_energy(model, vehicle, planned)
         budget = vehicle.battery_wh - self.mission.reserve_wh
@@ -224,11 +373,11 @@ class MissionAdapter:
                 f"the plan needs {energy:.1f} Wh with surfacing, more than the "
                 f"{budget:.1f} Wh left above the reserve"
             )
-            return self._infeasible(cause, step, t0, n, reason, sol, note)
+            return self._infeasible(cause, step, t0, n, reason, sol, note), False
         phases = [p for p, _ in _phases(pm, steps)]
         plan = pipeline_plan(planned, phases, sensor.name)
         record = self._record(cause, step, t0, n, len(plan.primitives), True, sol, note)
-        return ReplanResult(plan, record, sensor=sensor.name)
+        return ReplanResult(plan, record, sensor=sensor.name), False
 
     def _region(
         self,
@@ -398,6 +547,8 @@ def rollout(
         if term[s]:
             return out
         a = int(policy[s])
+        if a < 0:  # a state the (goal-directed) solver never reached: no plan from here
+            return None
         p = np.where(mdp.next_state[s, a] == s, -1.0, mdp.prob[s, a])
         k = int(np.argmax(p))
         if p[k] <= 0.0:
@@ -408,6 +559,10 @@ def rollout(
             return None
         seen.add(s)
     return out if term[s] else None
+
+
+def _boxes_key(boxes: list[Any]) -> tuple[object, ...]:
+    return tuple((b.phase, b.lo, b.hi, b.goal) for b in boxes)
 
 
 def _steps_needed(pm: PipelineMDP, cell: Cell) -> int:

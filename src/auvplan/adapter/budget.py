@@ -25,6 +25,22 @@ regions, in this order, and takes the first that fits:
    every cell the sensor sees the pipeline from inside the legs' boxes).
 
 When even the smallest region does not fit, the adapter refuses, naming the settings.
+
+**Widening** (completeness). A region is a choice made for speed, so a region whose model
+has no plan to the pipeline's end proves nothing about the world model. The adapter then
+widens it (:func:`widening_regions`), solving again in each wider region that fits
+``adapter.memory_limit_mb`` and the time left of ``adapter.time_budget_s``, until a plan
+is found:
+
+1. the coarse search's path (adapter/search.py) joins every phase's box, at the margin used;
+2. the same with the margin doubled, again and again;
+3. the whole grid (``margin = None``).
+
+The coarse search also proves when *no* plan exists (no path of free cells to a phase's
+goal); then the adapter says so at once. Otherwise it reports no plan only after the whole
+grid had none, or names the memory limit or the time budget that stopped the widening. The
+region that gave the plan is kept for the next replans of the same phase, so the cached
+model is patched there instead of widened again.
 """
 
 from __future__ import annotations
@@ -84,18 +100,21 @@ class Region:
     pieces: int
     bytes: int
     shrunk: bool
+    widened: bool = False
 
     @property
     def n_states(self) -> int:
         return self.boxes[-1].offset + self.boxes[-1].n_states + 1
 
     def describe(self) -> str:
-        """ "" for the configured region, else what was made smaller."""
-        if not self.shrunk:
+        """ "" for the configured region, else what was made smaller or wider."""
+        if not (self.shrunk or self.widened):
             return ""
         margin = "the whole grid" if self.margin is None else f"margin {self.margin}"
         corridor = f", approach corridor of {self.pieces} boxes" if self.pieces > 1 else ""
-        return f"{margin}{corridor} ({self.n_states} states, ~{self.bytes / MB:.0f} MB)"
+        how = "widened: search path, " if self.widened and self.margin is not None else ""
+        how = "widened: " if self.widened and self.margin is None else how
+        return f"{how}{margin}{corridor} ({self.n_states} states, ~{self.bytes / MB:.0f} MB)"
 
 
 def _margins(configured: int | None, smallest: int, grid: Grid) -> list[int | None]:
@@ -172,3 +191,34 @@ def planning_region(
         "adapter.algorithm"
     )
     return None, reason
+
+
+def region_of(boxes: list[PhaseBox], margin: int | None, K: int, spec: Any) -> Region:
+    """A widened region (see the module docstring) of these boxes, with its estimate."""
+    n_states = boxes[-1].offset + boxes[-1].n_states + 1
+    est = model_bytes(n_states, sum(b.n_cells for b in boxes), K, spec)
+    return Region(boxes, margin, 1, est, False, widened=True)
+
+
+def widening_regions(
+    grid: Grid,
+    pipeline: Pipeline,
+    first_phase: int,
+    vehicle: Cell,
+    K: int,
+    spec: Any,
+    margin: int | None,
+    extra: dict[int, list[Cell]],
+) -> Iterator[Region]:
+    """The widening ladder of the module docstring from `margin` (the margin of the region
+    that had no plan): the search path's cells `extra` at that margin, then doubled margins
+    while a box can still grow, then the whole grid; largest last."""
+    if margin is None:
+        return
+    m = margin
+    while m < max(grid.shape):
+        boxes = phase_boxes(grid, pipeline, first_phase, vehicle, m, 1, None, extra)
+        yield region_of(boxes, m, K, spec)
+        m *= 2
+    boxes = phase_boxes(grid, pipeline, first_phase, vehicle, None)
+    yield region_of(boxes, None, K, spec)

@@ -18,7 +18,10 @@ about (the approach: the vehicle and the entrance; leg j: the leg), grown by `ma
 on every side and clipped to the grid; a move out of the box is refused like a move out of
 the grid. Far-away cells cannot be part of a good plan (every step out of the sensor's view
 costs), so the boxes shrink the MDP several times over without changing the plans that
-matter. `margin=None` plans on the whole grid.
+matter. `margin=None` plans on the whole grid. When the way round a current or an obstacle
+lies outside them, the adapter widens them (adapter/budget.py): the cells of a coarse
+search's path (adapter/search.py) join each phase's box, then the margin doubles, up to the
+whole grid.
 
 Approach corridor: when the approach's box (the vehicle and the entrance, far apart in a big
 world) would make the model too large, the approach is split into `pieces` boxes along the
@@ -191,10 +194,14 @@ def phase_boxes(
     margin: int | None,
     pieces: int = 1,
     blocked: Occupancy | None = None,
+    extra: dict[int, list[Cell]] | None = None,
 ) -> list[PhaseBox]:
     """The planning box of every phase from `first_phase` on (see the module docstring);
-    with `pieces` > 1 (and a margin) the approach is a corridor of that many boxes."""
+    with `pieces` > 1 (and a margin) the approach is a corridor of that many boxes.
+    `extra` adds cells to a phase's box before it is grown by the margin (the way round
+    that adapter/search.py found; a one-box approach only)."""
     boxes: list[PhaseBox] = []
+    extra = extra or {}
     segs = pipeline.segments
     for p in range(first_phase, len(segs) + 1):
         offset = boxes[-1].offset + boxes[-1].n_states if boxes else 0
@@ -205,8 +212,9 @@ def phase_boxes(
             lo, hi = (0, 0, 0), (grid.nx - 1, grid.ny - 1, grid.nz - 1)
         else:
             pts = [pipeline.entrance] if p == 0 else [segs[p - 1].start, segs[p - 1].end]
-            extra = [vehicle] if p == first_phase else []  # the vehicle must be inside
-            lo, hi = _grown_box(grid, pts, margin, extra)
+            pts = pts + extra.get(p, [])
+            inside = [vehicle] if p == first_phase else []  # the vehicle must be inside
+            lo, hi = _grown_box(grid, pts, margin, inside)
         boxes.append(PhaseBox(p, lo, hi, offset))
     return boxes
 

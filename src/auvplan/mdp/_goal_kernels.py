@@ -143,23 +143,26 @@ def ilao(
     start: int,
     thr: float,
     max_iter: int,
+    expanded: Any,
+    stamp: Any,
+    it0: int,
 ) -> Any:
     """ILAO* (Hansen & Zilberstein 2001): depth-first passes over the best partial solution
     graph, expanding its tips and backing up in postorder, until a pass expands nothing and
-    the solution graph is closed with every residual < ``thr``. Returns (passes, Q-row
-    evaluations, converged)."""
+    the solution graph is closed with every residual < ``thr``, or ``max_iter`` passes.
+    ``expanded`` and ``stamp`` (S,) carry the explicit graph and the pass stamps between
+    calls, ``it0`` the passes made before (so a chunked run equals one call). Returns
+    (passes, Q-row evaluations, converged)."""
     S = ns.shape[0]
     K = ns.shape[2]
-    expanded = np.zeros(S, dtype=np.bool_)
-    stamp = np.zeros(S, dtype=np.int64)
     st_s = np.empty(S, dtype=np.int64)
     st_a = np.empty(S, dtype=np.int64)
     st_k = np.empty(S, dtype=np.int64)
     graph = np.empty(S, dtype=np.int64)
-    it = 0
+    it = it0
     evals = 0
     converged = bool(terminal[start])
-    while not converged and it < max_iter:
+    while not converged and it < it0 + max_iter:
         it += 1
         expansions = 0
         n_graph = 0
@@ -224,4 +227,4 @@ def ilao(
             if not ok:
                 break
         converged = ok
-    return it, evals, converged
+    return it - it0, evals, converged

@@ -49,6 +49,14 @@ import scipy.sparse.csgraph as csgraph
 from numpy.typing import ArrayLike, NDArray
 
 from auvplan.mdp import _goal_kernels, _kernels
+from auvplan.mdp._budget import (
+    CONVERGED,
+    MAX_ITER,
+    TIME_LIMIT,
+    Budget,
+    check_time_limit,
+    run_chunked,
+)
 from auvplan.mdp._rng import seed_state
 from auvplan.mdp.model import MDPError, TabularMDP
 from auvplan.mdp.planners import (
@@ -89,6 +97,10 @@ class GoalDirectedResult:
         Wall-clock time of the call.
     algorithm : str
         Which planner produced it.
+    stopped_by : str
+        "converged", "max_iter" (the trial or traversal cap) or "time_limit"
+        (``time_limit_s`` ran out: V is still an upper bound where the heuristic was one,
+        the policy greedy on it).
     """
 
     V: NDArray[np.float64]
@@ -100,6 +112,7 @@ class GoalDirectedResult:
     iterations: int
     seconds: float
     algorithm: str = ""
+    stopped_by: str = ""
 
 
 # --------------------------------------------------------------------------- shared pieces
@@ -219,6 +232,8 @@ def lrtdp(
     seed: int | np.random.Generator = 0,
     max_trials: int = 1_000_000,
     max_depth: int | None = None,
+    *,
+    time_limit_s: float | None = None,
 ) -> GoalDirectedResult:
     """Labelled RTDP (Bonet & Geffner 2003).
 
@@ -256,6 +271,9 @@ def lrtdp(
     max_trials : cap on trials, >= 1.
     max_depth : cap on a trial's length, >= 1 (None: min(10 S, 10^5); the trial buffer
         holds max_depth states). A cut trial only delays labelling, it changes no guarantee.
+    time_limit_s : wall-clock limit (None: none); the trials run in chunks between which
+        the clock is read (docs/mdp.md, time limits), bit-identical to an unlimited run
+        while within it.
     """
     t0 = time.perf_counter()
     s0 = _check_start(mdp, start)
@@ -273,36 +291,44 @@ def lrtdp(
         raise MDPError(f"seed must be a non-negative int or a numpy Generator, got {seed!r}")
     else:
         rng = np.random.default_rng(int(seed))
+    budget = Budget(check_time_limit(time_limit_s))
     thr = _residual_threshold(mdp, eps)
     V = _heuristic(mdp, heuristic)
     rows = _Rows(mdp, V)
     solved = mdp.terminal_mask.copy()
     rw = np.ascontiguousarray(mdp.effective_reward)
-    trials, evals = _goal_kernels.lrtdp(
-        mdp.next_state,
-        mdp.prob,
-        rw,
-        mdp.gamma,
-        V,
-        solved,
-        rows.touched,
-        s0,
-        thr,
-        n_trials_max,
-        depth,
-        seed_state(rng),
-    )
-    rows.count = int(evals)
+    rng_state = seed_state(rng)
+
+    def work(n: int) -> tuple[int, bool]:
+        trials, evals = _goal_kernels.lrtdp(
+            mdp.next_state,
+            mdp.prob,
+            rw,
+            mdp.gamma,
+            V,
+            solved,
+            rows.touched,
+            s0,
+            thr,
+            n,
+            depth,
+            rng_state,
+        )
+        rows.count += int(evals)
+        return int(trials), bool(solved[s0])
+
+    trials, done, out_of_time = run_chunked(work, n_trials_max, budget, first=16)
     return GoalDirectedResult(
         V=V,
         policy=rows.policy(),
-        converged=bool(solved[s0]),
+        converged=done,
         states_touched=int(rows.touched.sum()),
         touched=rows.touched,
         backups=rows.count,
         iterations=int(trials),
         seconds=time.perf_counter() - t0,
         algorithm="lrtdp",
+        stopped_by=CONVERGED if done else (TIME_LIMIT if out_of_time else MAX_ITER),
     )
 
 
@@ -315,6 +341,8 @@ def lao_star(
     heuristic: ArrayLike | None = None,
     epsilon: float = 1e-6,
     max_iter: int = 1_000_000,
+    *,
+    time_limit_s: float | None = None,
 ) -> GoalDirectedResult:
     """Improved LAO* (ILAO*, Hansen & Zilberstein 2001).
 
@@ -338,30 +366,44 @@ def lao_star(
     the residual is below epsilon, which is not a bound on |V - V*| in general; V -> V* as
     epsilon -> 0. ``converged`` is False when ``max_iter`` traversals ran out first.
 
-    Parameters as :func:`lrtdp` (``max_iter``: cap on traversals, >= 1).
+    Parameters as :func:`lrtdp` (``max_iter``: cap on traversals, >= 1; ``time_limit_s``:
+    the traversals run in chunks, the expanded graph kept between them).
     """
     t0 = time.perf_counter()
     s0 = _check_start(mdp, start)
     _check_problem(mdp, s0, "lao_star")
     eps = _check_positive(epsilon, "epsilon")
     n_max = _check_int(max_iter, "max_iter", 1)
+    budget = Budget(check_time_limit(time_limit_s))
     thr = _residual_threshold(mdp, eps)
     V = _heuristic(mdp, heuristic)
     rows = _Rows(mdp, V)
     rw = np.ascontiguousarray(mdp.effective_reward)
-    it, evals, converged = _goal_kernels.ilao(
-        mdp.next_state,
-        mdp.prob,
-        rw,
-        mdp.gamma,
-        V,
-        mdp.terminal_mask,
-        rows.touched,
-        s0,
-        thr,
-        n_max,
-    )
-    rows.count = int(evals)
+    expanded = np.zeros(mdp.n_states, dtype=np.bool_)
+    stamp = np.zeros(mdp.n_states, dtype=np.int64)
+    passes = [0]
+
+    def work(n: int) -> tuple[int, bool]:
+        it, evals, ok = _goal_kernels.ilao(
+            mdp.next_state,
+            mdp.prob,
+            rw,
+            mdp.gamma,
+            V,
+            mdp.terminal_mask,
+            rows.touched,
+            s0,
+            thr,
+            n,
+            expanded,
+            stamp,
+            passes[0],
+        )
+        passes[0] += int(it)
+        rows.count += int(evals)
+        return int(it), bool(ok)
+
+    it, converged, out_of_time = run_chunked(work, n_max, budget, first=4)
     return GoalDirectedResult(
         V=V,
         policy=rows.policy(),
@@ -372,6 +414,7 @@ def lao_star(
         iterations=int(it),
         seconds=time.perf_counter() - t0,
         algorithm="lao_star",
+        stopped_by=CONVERGED if converged else (TIME_LIMIT if out_of_time else MAX_ITER),
     )
 
 

@@ -392,6 +392,8 @@ Algorithm = Literal[
     "prioritized_sweeping",
     "q_learning",
     "dyna_q",
+    "lrtdp",
+    "lao_star",
 ]
 
 
