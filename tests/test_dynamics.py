@@ -6,6 +6,8 @@ allocation and reduced speeds after thruster faults, determinism."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -339,3 +341,18 @@ def test_state_round_trip_replays_the_same_future() -> None:
     m.set_state(saved, t0)
     hold(m, [10, 30, 0, 0, 0], 5.0, (0.1, 0.0, 0.0))
     assert np.array_equal(m.state(), after) and m.time_s == pytest.approx(10.0)
+
+
+def test_dynamics_and_control_import_nothing_above_them() -> None:
+    """Imports point down: auvplan.dynamics uses auvplan.errors only; the autopilot adds
+    auvplan.dynamics (no executive, adapter, simulator, mission or world)."""
+    code = (
+        "import sys, auvplan.dynamics, auvplan.control.autopilot, auvplan.control.loop; "
+        "print(' '.join(sorted(m for m in sys.modules if m.startswith('auvplan'))))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
+    allowed = ("auvplan.dynamics", "auvplan.control", "auvplan.errors")
+    assert all(m == "auvplan" or m.startswith(allowed) for m in out), out
+    assert "auvplan.control.surfacing" not in out
