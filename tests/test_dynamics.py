@@ -22,6 +22,7 @@ from auvplan.dynamics import (
     VehicleModel,
     damping_speed,
     max_speed,
+    steady_power,
     thruster_power,
     wrap_angle,
 )
@@ -356,3 +357,18 @@ def test_dynamics_and_control_import_nothing_above_them() -> None:
     allowed = ("auvplan.dynamics", "auvplan.control", "auvplan.errors")
     assert all(m == "auvplan" or m.startswith(allowed) for m in out), out
     assert "auvplan.control.surfacing" not in out
+
+
+def test_steady_power_matches_the_simulated_cruise() -> None:
+    """At 0.5 m/s: X = 30 (0.5) + 370 (0.5)^2 = 107.5 N over the pair, so
+    P = 200 + 2 x 1000 (53.75 / 200)^1.5 W; the model cruising there draws the same."""
+    expected = 200.0 + 2 * 1000.0 * (53.75 / 200.0) ** 1.5
+    assert steady_power(SPEC, surge_ms=0.5) == pytest.approx(expected)
+    m = VehicleModel(pose=(0.0, 0.0, 10.0, 0.0))
+    hold(m, [53.75, 53.75, 0, 0, 0], 60.0)
+    assert m.nav().u == pytest.approx(0.5, abs=1e-9)
+    assert m.power_w() == pytest.approx(expected, rel=1e-9)
+    assert steady_power(SPEC, surge_ms=1.0) == pytest.approx(2200.0)
+    assert steady_power(SPEC, surge_ms=1.1) == math.inf  # beyond full thrust
+    assert steady_power(SPEC, surge_ms=0.8, health=[0.5, 1, 1, 1, 1]) == math.inf
+    assert steady_power(SPEC) == 200.0  # hovering still, neutrally buoyant: hotel only

@@ -11,6 +11,7 @@ from auvplan.dynamics.thrusters import (
     ThrustAllocator,
     damping_speed,
     max_speed,
+    steady_power,
     thruster_power,
 )
 
@@ -25,6 +26,7 @@ __all__ = [
     "VehicleModel",
     "damping_speed",
     "max_speed",
+    "steady_power",
     "thruster_power",
     "wrap_angle",
 ]

@@ -27,6 +27,11 @@ held (zero, and heave at the net buoyancy so that depth holds) is the linear pro
 
 and the steady speed at that force is the root of the damping equation
 d_lin nu + d_quad nu |nu| = F (Fossen's -X_u u - X_|u|u u |u| = X; in heave F = Z - B_net).
+
+Steady power (`steady_power`, what a planner charges per second of steady motion): the
+force that holds velocity nu_r through the water is tau = D(nu_r) nu_r + g (C(nu_r) nu_r = 0
+for motion along one axis; in general the Coriolis terms are included), allocated as above:
+P = P_hotel + sum_i P_max,i (|T_i| / T_max,i)^k.
 """
 
 from __future__ import annotations
@@ -48,6 +53,7 @@ __all__ = [
     "damping_speed",
     "max_force",
     "max_speed",
+    "steady_power",
     "thruster_power",
 ]
 
@@ -232,3 +238,30 @@ def max_speed(spec: DynamicsSpec, health: ArrayLike | None = None) -> MaxSpeeds:
         yaw_rate_rads=damping_speed(dl[3], dq[3], fn),
         forces=(fx, fxa, fy, fzd, fzu, fn),
     )
+
+
+def steady_power(
+    spec: DynamicsSpec,
+    surge_ms: float = 0.0,
+    sway_ms: float = 0.0,
+    heave_ms: float = 0.0,
+    yaw_rate_rads: float = 0.0,
+    health: ArrayLike | None = None,
+) -> float:
+    """Electrical power [W] to hold a steady velocity through the water (module docstring):
+    tau = C(nu) nu + D(nu) nu + (0, 0, B_net, 0), T = A tau, P = P_hotel + sum P_i.
+    math.inf when the thrusters left cannot give tau."""
+    m = spec.mass_matrix_diagonal()
+    dl = spec.linear_damping.array()
+    dq = spec.quadratic_damping.array()
+    nu = np.array([surge_ms, sway_ms, heave_ms, yaw_rate_rads], dtype=np.float64)
+    u, v, _, r = nu
+    coriolis = np.array([-m[1] * v * r, m[0] * u * r, 0.0, (m[1] - m[0]) * u * v])
+    tau = coriolis + (dl + dq * np.abs(nu)) * nu
+    tau[HEAVE] += spec.net_buoyancy_n
+    allocator = ThrustAllocator(spec, health)
+    thrust = allocator.allocate(tau)
+    if not np.allclose(allocator.achieved(thrust), tau, rtol=1e-9, atol=1e-6):
+        return math.inf
+    p = thruster_power(thrust, spec.max_thrust(), spec.max_power(), spec.power_exponent)
+    return float(spec.hotel_power_w + np.sum(p))
