@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from auvplan.control.autopilot import Autopilot
 from auvplan.control.loop import Trace, run_closed_loop
@@ -252,3 +254,34 @@ def test_closed_loop_is_deterministic() -> None:
         return np.hstack([tr.nav, tr.command[np.r_[0 : len(tr.command), -1]]])
 
     assert np.array_equal(run(), run())
+
+
+def test_los_heading_west_across_the_wrap() -> None:
+    """A path due west (alpha = pi) from just above it: psi_d lives around +-pi and the
+    heading loop must not spin the long way round."""
+    ap = Autopilot()
+    g = LosGuidance([(0.0, 0.0), (-300.0, 0.0)])
+    log: list[PathStatus] = []
+    tr = closed(_follow(ap, g, log), 120.0, pose=(0.0, -3.0, 10.0, -math.pi + 0.05))
+    assert abs(log[-1].cross_track_m) < 0.02
+    psi = np.unwrap(tr.nav[:, 3])
+    assert np.ptp(psi) < 1.2  # a 45 deg cut onto the path and back, never a full turn
+    assert math.cos(tr.nav[-1, 3]) < -0.999  # pointing west
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    pts=st.lists(st.floats(-1e3, 1e3), min_size=6, max_size=6),
+)
+def test_los_along_and_cross_track_decompose_the_offset(pts: list[float]) -> None:
+    """s^2 + e^2 = |p - p_k|^2 on the first segment, and psi_d = alpha - atan(e / Delta)."""
+    x0, y0, x1, y1, x, y = pts
+    assume(math.hypot(x1 - x0, y1 - y0) > 1.0)
+    g = LosGuidance([(x0, y0), (x1, y1)], LosSpec(integral_gain=0.0, acceptance_radius_m=1e-3))
+    st_ = g.update(x, y, 0.1)
+    s, e = st_.along_track_m, st_.cross_track_m
+    assert s * s + e * e == pytest.approx((x - x0) ** 2 + (y - y0) ** 2, rel=1e-9, abs=1e-6)
+    alpha = math.atan2(y1 - y0, x1 - x0)
+    if s <= g.path_length:
+        expected = alpha - math.atan(e / g.spec.lookahead_m)
+        assert angle_error(st_.heading_rad, expected) == pytest.approx(0.0, abs=1e-9)
