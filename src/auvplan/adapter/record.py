@@ -21,3 +21,6 @@ class ReplanRecord:
     """The adapter.time_budget_s ran out: the plan (if any) is the best found by then."""
     region: str = ""
     """How the planning region was made smaller to fit adapter.memory_limit_mb ("": not)."""
+    kind: str = "replan"
+    """"initial": the call that made the mission's first plan (or first policy); "replan":
+    every call after it. The executive's task sets it (tasks/)."""
