@@ -330,7 +330,7 @@ def violations(log: dict[str, Any]) -> list[str]:
 def comparable(log: RunLog) -> str:
     """The log as JSON without the wall-clock fields, for the determinism check."""
     data = log.to_dict()
-    for r in data["replans"]:
+    for r in data["adapter_calls"] + data["replans"]:
         r.pop("seconds", None)
     return json.dumps(data, sort_keys=True)
 

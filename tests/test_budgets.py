@@ -376,7 +376,7 @@ def test_the_bundled_defaults_fit_both_budgets() -> None:
 
     log = run_mission(load_mission("pipeline-current"))
     assert log.outcome == "completed"
-    assert all(not r.budget_ran_out and r.region == "" for r in log.replans)
+    assert all(not r.budget_ran_out and r.region == "" for r in log.adapter_calls)
 
 
 def test_a_tiny_time_budget_on_a_big_world_gives_a_plan_or_says_the_budget_ran_out() -> None:
@@ -545,7 +545,7 @@ from auvplan.sim.runner import run_mission
 log = run_mission(load_mission(sys.argv[1]))
 out = {"outcome": log.outcome, "steps": log.steps, "reason": log.reason,
        "obstacles": len(log.scene.obstacles) if log.scene else 0,
-       "replans": len(log.replans)}
+       "adapter_calls": len(log.adapter_calls)}
 """
 
 
@@ -554,6 +554,6 @@ def test_a_500_cubed_mission_runs_in_bounded_memory(tmp_path: Path) -> None:
     path.write_text(MISSION_500)  # loaded through the schema, as any mission file
     out = _child(RUN_500, str(path))
     assert 0 < out["steps"] <= 60 + 20, "max_steps, then the climb to the surface"
-    assert out["replans"] >= 1 and out["outcome"] in ("completed", "aborted", "failed")
+    assert out["adapter_calls"] >= 1 and out["outcome"] in ("completed", "aborted", "failed")
     assert out["obstacles"] == 100 * 100 * 10 + 50 * 50 * 20
     assert out["peak_rss"] < 1.5 * GB

@@ -67,9 +67,11 @@ def test_run_json_keys_and_shapes(nominal_json: tuple[int, str]) -> None:
     assert isinstance(data["reason"], str) and data["reason"]
     assert isinstance(data["steps"], int) and data["steps"] > 0
     assert data["energy_used"] > 0
-    assert isinstance(data["replans"], list) and data["replans"]
-    for r in data["replans"]:
-        assert {"cause", "step", "seconds"} <= set(r)
+    assert isinstance(data["replans"], list)
+    assert isinstance(data["adapter_calls"], list) and data["adapter_calls"]
+    for r in data["adapter_calls"]:
+        assert {"cause", "step", "seconds", "kind"} <= set(r)
+    assert data["replans"] == [r for r in data["adapter_calls"] if r["kind"] == "replan"]
     traj = data["trajectory"]
     assert len(traj) == data["steps"] + 1
     assert all(isinstance(c, list) and len(c) == 3 for c in traj)
@@ -133,7 +135,7 @@ def test_same_seed_same_json_apart_from_timings(tmp_path: Path) -> None:
     def run_once() -> dict[str, Any]:
         result = runner.invoke(app, ["run", str(path), "--json", "--seed", "7"])
         data = json.loads(result.stdout)
-        for r in data["replans"]:
+        for r in data["adapter_calls"] + data["replans"]:
             r.pop("seconds")
         return data
 
@@ -331,7 +333,7 @@ def test_run_learning_progress_keeps_json_one_object(
     assert result.exit_code in (0, 1), result.output
     data = json.loads(result.stdout)
     assert result.stdout.strip().count("\n") == 0
-    assert data["replans"][0]["algorithm"] == "q_learning"
+    assert data["adapter_calls"][0]["algorithm"] == "q_learning"
     if quiet:
         assert reports == []
     else:

@@ -39,8 +39,10 @@ def _json(log: RunLog) -> dict[str, Any]:
     return data
 
 
-def _replans(log: RunLog) -> int:
-    return sum(1 for r in log.replans if r.cause != "initial plan")
+def _later_plans(log: RunLog) -> int:
+    """The plans after the one the run started with: one per adapter call but the
+    initial plan (a whale's first follow policy is a plan of its own)."""
+    return sum(1 for r in log.adapter_calls if r.cause != "initial plan")
 
 
 # ---------------------------------------------------------------------- RunLog.from_dict
@@ -52,7 +54,7 @@ def test_from_dict_is_the_inverse_of_to_dict(scenario: str) -> None:
     assert _json(back) == data
     assert back.trajectory == log.trajectory
     assert back.step_records == log.step_records
-    assert back.replans == log.replans
+    assert back.adapter_calls == log.adapter_calls
     assert back.events == log.events
     assert back.whale == (json.loads(json_text(log.whale)) if log.whale else None)
     assert back.scene is not None and log.scene is not None
@@ -113,7 +115,7 @@ def test_timeline_counts_times_and_frames(scenario: str) -> None:
     assert [s.values["depth_m"] for s in statuses] == [float(c[2]) for c in log.trajectory]
 
     plans = tl.of(PlanPath)
-    assert len(plans) == 1 + _replans(log)
+    assert len(plans) == 1 + _later_plans(log)
     assert [pl.number for pl in plans] == list(range(len(plans)))
     for pl in plans:
         if pl.feasible:
@@ -121,9 +123,9 @@ def test_timeline_counts_times_and_frames(scenario: str) -> None:
 
     logs = tl.of(LogEntry)
     em = 1 if log.emergency_step() is not None else 0
-    assert len(logs) == len(log.events) + len(log.replans) + 1 + em
+    assert len(logs) == len(log.events) + len(log.adapter_calls) + 1 + em
     causes = [e.data.get("cause") for e in logs if e.source == "adapter"]
-    assert causes == [r.cause for r in log.replans]
+    assert causes == [r.cause for r in log.adapter_calls]
     assert logs[-1].kind == "end" and log.outcome in logs[-1].message
 
 
@@ -246,8 +248,8 @@ def test_mcap_reads_back_as_documented(tmp_path: Path, scenario: str) -> None:
         assert m.publish_time == m.log_time
     n = log.steps + 1
     assert counts[topics.TF] == counts[topics.POSE] == counts[topics.STATUS] == n
-    assert counts[topics.PLAN] == 1 + _replans(log)
-    assert counts[topics.LOG] == len(log.events) + len(log.replans) + 1 + (
+    assert counts[topics.PLAN] == 1 + _later_plans(log)
+    assert counts[topics.LOG] == len(log.events) + len(log.adapter_calls) + 1 + (
         1 if log.emergency_step() is not None else 0
     )
     assert counts[topics.SCENE] == len(tl.scene("world"))

@@ -64,12 +64,12 @@ def _check_bag(bag: dict[str, list[tuple[int, str, Any]]], scenario: str) -> Non
     events = [json.loads(m.data) for _, _, m in bag[topics.EVENTS]]
     assert len(events) == len(tl.of(LogEntry))
     assert [e["data"]["cause"] for e in events if e["source"] == "adapter"] == [
-        r.cause for r in log.replans
+        r.cause for r in log.adapter_calls
     ]
     assert events[-1]["kind"] == "end" and events[-1]["data"]["outcome"] == log.outcome
 
     plans = bag[topics.PLAN]
-    assert len(plans) == 1 + sum(1 for r in log.replans if r.cause != "initial plan")
+    assert len(plans) == 1 + sum(1 for r in log.adapter_calls if r.cause != "initial plan")
     first = plans[0][2]
     assert first.poses and first.poses[0].pose.position.x == position(log.trajectory[0])[0]
 

@@ -60,8 +60,9 @@ def synthetic_log() -> RunLog:
         battery_start_wh=100.0,
         trajectory=traj,
         step_records=records,
-        replans=[
-            ReplanRecord("initial plan", 0, 0.01, 10, "value_iteration", 3, True, 12),
+        adapter_calls=[
+            ReplanRecord("initial plan", 0, 0.01, 10, "value_iteration", 3, True, 12,
+                         kind="initial"),
             ReplanRecord("deviation: drift <felt>", 3, 0.02, 1234, "value_iteration", 3, True, 7),
             ReplanRecord("camera failed", 5, 0.0, 0, "value_iteration", 0, False),
         ],
@@ -230,7 +231,7 @@ def test_timeline_shows_replans_events_and_battery() -> None:
     log = synthetic_log()
     fig = figure(render_html(log), "timeline-plot")
     calls = one(fig, name="adapter call")
-    assert calls["x"] == [r.step for r in log.replans]
+    assert calls["x"] == [r.step for r in log.adapter_calls]
     hover = calls["hovertext"]
     assert "initial plan" in hover[0]
     assert "replan 1" in hover[1] and "cause: deviation" in hover[1]
@@ -264,9 +265,9 @@ def test_summary_table_values(pipeline_log: RunLog, whale_log: RunLog) -> None:
     assert values["reason"] == pipeline_log.reason.replace("&", "&amp;")
     assert values["steps"] == str(pipeline_log.steps)
     assert values["energy_used_wh"] == f"{pipeline_log.energy_used_wh:.3f} Wh"
-    n = sum(1 for r in pipeline_log.replans if r.cause != "initial plan")
+    n = len(pipeline_log.replans)
     assert values["replans"] == str(n)
-    total = sum(r.seconds for r in pipeline_log.replans) * 1000
+    total = sum(r.seconds for r in pipeline_log.adapter_calls) * 1000
     assert values["planning_ms_total"] == f"{round(total, 3):.1f} ms"
     assert values["planning_ms_max"].endswith(" ms")
     assert values["inspected_fraction"].endswith("%")
@@ -288,7 +289,7 @@ def test_replans_and_events_are_listed() -> None:
     table = re.search(r'<table class="grid" id="replans-table">(.*?)</table>', doc, re.S)
     assert table is not None
     rows = re.findall(r"<tr[^>]*><td>", table.group(1))
-    assert len(rows) == len(log.replans)
+    assert len(rows) == len(log.adapter_calls)
     assert "deviation: drift &lt;felt&gt;" in table.group(1)
     assert "none found" in table.group(1)
     events = re.search(r'<table class="grid" id="events-table">(.*?)</table>', doc, re.S)
@@ -304,7 +305,7 @@ def test_replans_and_events_are_listed() -> None:
 def test_text_from_the_log_is_escaped() -> None:
     log = synthetic_log()
     log.scenario = "evil</script><script>alert(1)</script>"
-    log.replans[1].cause = "</script><img src=x onerror=alert(1)>"
+    log.adapter_calls[1].cause = "</script><img src=x onerror=alert(1)>"
     doc = render_html(log, title="<b>title</b>")
     assert doc.count("<script") == doc.count("</script>") == 3
     assert "<img" not in doc and "<b>title</b>" not in doc
@@ -499,13 +500,13 @@ def test_page_renders_in_chromium(
         "  Plotly.Fx.hover('timeline-plot', [{curveNumber: i, pointNumber: 0}]);"
         "  return d[i].x.length; } } return 0;"
     )
-    assert calls == len(log.replans)
+    assert calls == len(log.adapter_calls)
     if calls:
         label = chrome.execute_script(
             "var h = document.querySelector('#timeline-plot .hoverlayer');"
             "return h ? h.textContent : '';"
         )
-        assert log.replans[0].cause.split(":")[0] in label
+        assert log.adapter_calls[0].cause.split(":")[0] in label
 
     # the tables are on the page, readable
     text = chrome.find_element("tag name", "body").text

@@ -57,7 +57,8 @@ def test_pipeline_scenario_outcomes(name: str, replan: bool, outcome: str) -> No
 
 def test_nominal_plan_needs_no_replan() -> None:
     log = run("pipeline-nominal")
-    assert [r.cause for r in log.replans] == ["initial plan"]
+    assert [(r.kind, r.cause) for r in log.adapter_calls] == [("initial", "initial plan")]
+    assert log.replans == []
     assert log.plan[0] == "initializeVehicle()"
     assert log.plan[-1] == "surface()"
     assert any(p.startswith("trackPipeline(") for p in log.plan)
@@ -65,7 +66,7 @@ def test_nominal_plan_needs_no_replan() -> None:
 
 def test_no_replanner_fails_against_the_current_and_surfaces() -> None:
     log = run("pipeline-current", replan=False)
-    assert len(log.replans) == 1  # the initial plan only
+    assert len(log.adapter_calls) == 1 and log.replans == []  # the initial plan only
     assert "no replanner" in log.reason
     assert log.trajectory[-1][2] == 0
     assert log.pipeline is not None and not log.pipeline["reached_end"]
@@ -185,7 +186,7 @@ def test_same_seed_same_run() -> None:
     a = run_mission(load_mission("pipeline-current"), seed=7).to_dict()
     b = run_mission(load_mission("pipeline-current"), seed=7).to_dict()
     for d in (a, b):
-        for r in d["replans"]:
+        for r in d["adapter_calls"] + d["replans"]:
             r.pop("seconds")
     assert a == b
 
@@ -206,7 +207,7 @@ def test_other_algorithms_also_complete_the_nominal_mission(algorithm: str) -> N
     mission = with_changes("pipeline-nominal", adapter__algorithm=algorithm)
     log = run_mission(mission)
     assert log.outcome == "completed", log.reason
-    assert log.replans[0].algorithm == algorithm
+    assert log.adapter_calls[0].algorithm == algorithm
 
 
 # ------------------------------------------------------------------ whale tracking

@@ -55,8 +55,8 @@ def synthetic_log() -> RunLog:
         battery_start_wh=100.0,
         trajectory=traj,
         step_records=records,
-        replans=[
-            ReplanRecord("initial plan", 0, 0.01, 10, "value_iteration", 3, True),
+        adapter_calls=[
+            ReplanRecord("initial plan", 0, 0.01, 10, "value_iteration", 3, True, kind="initial"),
             ReplanRecord("deviation", 3, 0.02, 10, "value_iteration", 3, True),
             ReplanRecord("camera failed", 5, 0.0, 0, "value_iteration", 0, False),
         ],

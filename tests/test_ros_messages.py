@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from auvplan.errors import AuvplanError
 from auvplan.mission.mission import load_mission
-from auvplan.mission.primitives import Plan, PlannedStep, Primitive
+from auvplan.mission.primitives import Plan, PlannedStep, make_primitive
 from auvplan.ros.messages import (
     MAX_CELLS,
     MAX_TEXT_CHARS,
@@ -89,9 +89,9 @@ def _plan() -> Plan:
     steps = [PlannedStep(0, (3, 2, 0), 1), PlannedStep(5, (3, 2, 1), 1)]
     return Plan(
         [
-            Primitive("goto", {"x": 3, "y": 2}, steps[:1]),
-            Primitive("trackPipeline", {"to": (8, 22, 27)}, steps[1:], "imaging_sonar"),
-            Primitive("surface"),
+            make_primitive("goto", {"x": 3, "y": 2}, steps[:1]),
+            make_primitive("trackPipeline", {"to": (8, 22, 27)}, steps[1:], "imaging_sonar"),
+            make_primitive("surface"),
         ],
         source="adapter",
     )

@@ -391,7 +391,7 @@ def _print_run(console: Console, log: RunLog, written: Sequence[Path]) -> None:
     info.add_row("plan", escape(" -> ".join(log.plan)) or "(none)")
     console.print(info)
 
-    if log.replans:
+    if log.adapter_calls:
         table = Table(title="adapter calls", title_justify="left", show_edge=False)
         table.add_column("#", justify="right")
         table.add_column("step", justify="right")
@@ -400,8 +400,8 @@ def _print_run(console: Console, log: RunLog, written: Sequence[Path]) -> None:
         table.add_column("states", justify="right")
         table.add_column("plan", justify="center")
         n = 0
-        for r in log.replans:
-            if r.cause == "initial plan":
+        for r in log.adapter_calls:
+            if r.kind == "initial":
                 number = "-"
             else:
                 n += 1

@@ -1,5 +1,5 @@
-"""The whale-following primitives (thesis 5.3): waitForTarget and followTarget with the
-thesis tracker, and the decision type the executive acts on.
+"""The whale-following primitives' trackers (thesis 5.3): waitForTarget and followTarget
+(mission/primitives/) ask a tracker for each step; this module holds the thesis tracker.
 
 - thesis (WhaleFollower): the last sightings (WorldModel.whale); the track is lost after
   `track_timeout` steps unseen; the follow policy is the relative whale MDP solved for the
@@ -13,28 +13,17 @@ the mean's cell).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from auvplan.adapter.adapter import MissionAdapter
 from auvplan.adapter.whale import WhalePolicy
 from auvplan.mission.mission import Mission
-from auvplan.mission.primitives import PlannedStep, Primitive
+from auvplan.mission.primitives import Decision, Primitive
+from auvplan.mission.schema import WhaleMission
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import Cell, SimpleAction, action_effect, chebyshev
 from auvplan.world.model import WhaleTrack, WorldModel
 from auvplan.world.whale_course import CourseFilter
 
 SAFETY_RADIUS = 1  # followTarget never moves within this Chebyshev distance of the whale
-
-
-@dataclass
-class Decision:
-    """What the executive wants done this step: an action, or the end of the mission."""
-
-    action: int | None
-    primitive: str
-    expected: PlannedStep | None = None
-    end: bool = False
 
 
 def nominal_cell(cell: Cell, heading: int, action: int) -> Cell:
@@ -81,8 +70,9 @@ class WhaleFollower:
         if model.whale is not None:
             return None
         m = self.mission.spec.mission
-        limit = prim.params.get("steps") or getattr(m, "wait_timeout", 80)
-        if taken > int(limit):  # type: ignore[call-overload]
+        assert isinstance(m, WhaleMission)
+        limit = int(prim.params.get("steps") or m.wait_timeout)
+        if taken > limit:
             self.failure = f"the whale did not come into the camera's view in {taken - 1} steps"
             return Decision(None, prim.describe())
         return Decision(int(SimpleAction.HOVER), prim.describe())
@@ -93,13 +83,13 @@ class WhaleFollower:
         """followTarget: one step of the relative policy (None: the track is lost, after
         `track_timeout` steps unseen, or `follow_steps` are done)."""
         m = self.mission.spec.mission
+        assert isinstance(m, WhaleMission)
         track = model.whale
-        timeout = int(getattr(m, "track_timeout", 8))
-        if track is None or step - track.step > timeout:
+        if track is None or step - track.step > m.track_timeout:
             self.lost_step = step
             model.lose_whale()
             return None
-        if self.tracking_steps >= int(getattr(m, "follow_steps", 10**9)):
+        if self.tracking_steps >= m.follow_steps:
             return None
         self._ensure_policy(track, step)
         return Decision(self._follow_action(vehicle, track.predict(step)), prim.describe())

@@ -9,6 +9,7 @@ from auvplan.adapter.adapter import MissionAdapter
 from auvplan.following import WhaleFollower
 from auvplan.following_belief import BeliefFollower
 from auvplan.mission.mission import Mission
+from auvplan.mission.schema import WhaleMission
 
 TRACKERS: dict[str, Callable[[Mission, MissionAdapter, Any], WhaleFollower]] = {
     "thesis": WhaleFollower,
@@ -18,6 +19,7 @@ TRACKERS: dict[str, Callable[[Mission, MissionAdapter, Any], WhaleFollower]] = {
 
 
 def make_tracker(mission: Mission, adapter: MissionAdapter, record: object) -> WhaleFollower:
-    """The tracker the mission asks for (the thesis's for pipeline missions: it is idle)."""
-    name = getattr(mission.spec.mission, "tracker", "thesis")
-    return TRACKERS[name](mission, adapter, record)
+    """The tracker a whale mission asks for (`mission.tracker`)."""
+    spec = mission.spec.mission
+    assert isinstance(spec, WhaleMission), "only whale missions track a target"
+    return TRACKERS[spec.tracker](mission, adapter, record)

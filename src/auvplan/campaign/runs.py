@@ -134,14 +134,15 @@ def _base_row(run: RunSpec) -> dict[str, Any]:
 def row_from_log(run: RunSpec, log: Mapping[str, Any], wall_s: float = 0.0) -> dict[str, Any]:
     """The `runs` row of a finished run, from its log's JSON (`RunLog.to_dict()`).
 
-    `replans` counts the adapter's calls after the initial plan (as `auvplan run` and the
-    figures count them); the latencies are over those calls (`ReplanRecord.seconds`),
-    `planning_s_total` over all calls; `duration_s` is the mission's simulated time
-    (steps x `vehicle.energy.step_seconds`); `wall_s` the run's wall-clock time."""
-    calls = list(log.get("replans") or [])
-    replans = [r for r in calls if r.get("cause") != "initial plan"]
+    `replans` counts the adapter's calls after the initial one (the log's `replans`, as
+    `auvplan run` and the figures count them); the latencies are over those calls
+    (`ReplanRecord.seconds`), `planning_s_total` over all calls (`adapter_calls`);
+    `duration_s` is the mission's simulated time (steps x `vehicle.energy.step_seconds`);
+    `wall_s` the run's wall-clock time."""
+    calls = list(log.get("adapter_calls") or [])
+    replans = list(log.get("replans") or [])
     latencies = [float(r["seconds"]) for r in replans]
-    initial = [float(r["seconds"]) for r in calls if r.get("cause") == "initial plan"]
+    initial = [float(r["seconds"]) for r in calls if r.get("kind") == "initial"]
     pipeline = log.get("pipeline") or {}
     steps = int(log["steps"])
     row = _base_row(run)

@@ -410,7 +410,7 @@ class _Builder:
     def statuses(self) -> list[Status]:
         log = self.log
         capacity = log.battery_start_wh or 1.0
-        calls = sorted(r.step for r in log.replans if r.cause != "initial plan")
+        calls = sorted(r.step for r in log.replans)
         out: list[Status] = []
         used = 0.0
         for i, cell in enumerate(self.cells):
@@ -448,10 +448,10 @@ class _Builder:
     def plans(self) -> list[PlanPath]:
         log = self.log
         starts: list[tuple[int, str, bool, ReplanRecord | None]] = []
-        replans = list(log.replans)
-        if not replans or replans[0].cause != "initial plan":
+        calls = list(log.adapter_calls)
+        if not calls or calls[0].cause != "initial plan":  # the plan at step 0 is not one
             starts.append((0, "operator plan", True, None))
-        starts += [(r.step, r.cause, r.feasible, r) for r in replans]
+        starts += [(r.step, r.cause, r.feasible, r) for r in calls]
         out: list[PlanPath] = []
         last = len(self.cells) - 1
         for k, (step, cause, feasible, rec) in enumerate(starts):
@@ -480,11 +480,11 @@ class _Builder:
                 LogEntry(self.t(e.step), e.step, level, "event", e.kind, e.detail, dict(e.data))
             )
         n = 0
-        for r in log.replans:
-            initial = r.cause == "initial plan"
+        for r in log.adapter_calls:
+            initial = r.kind == "initial"
             if not initial:
                 n += 1
-            what = "initial plan" if initial else f"replan {n}"
+            what = r.cause if initial else f"replan {n}"
             facts = (
                 f"{1000 * r.seconds:.1f} ms, {r.n_states} states, {r.algorithm}, "
                 f"{r.iterations} iterations, "

@@ -10,19 +10,18 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from auvplan.mission.primitives import Plan, Primitive
+from auvplan.mission.primitives import Plan, primitive_from_spec
 from auvplan.mission.schema import (
     BeliefTrackerSpec,
     CurrentSpec,
     MissionError,
     MissionFile,
     PipelineMission,
-    PrimitiveSpec,
     WhaleMission,
     load_mission_file,
 )
 from auvplan.vehicle import DEFAULT_CAPABILITIES, EnergyModel, VehicleState
-from auvplan.world.grid import Grid, heading_index
+from auvplan.world.grid import Cell, Grid, heading_index
 from auvplan.world.model import WorldModel
 from auvplan.world.objects import DIRECTIONS, Current, Obstacle, Pipeline, Whale
 from auvplan.world.perception import Camera, ImagingSonar
@@ -69,6 +68,12 @@ class Mission:
             return None
         w = m.whale
         return Whale(tuple(w.path), w.speed, w.loop, w.start_step)
+
+    @property
+    def area(self) -> tuple[Cell, Cell] | None:
+        """The whale mission's area (lo, hi), inclusive; None for other missions."""
+        m = self.spec.mission
+        return (m.area.lo, m.area.hi) if isinstance(m, WhaleMission) else None
 
     @property
     def camera(self) -> Camera | None:
@@ -145,24 +150,6 @@ class Mission:
         if self.spec.plan == "auto":
             return None
         return Plan([primitive_from_spec(p) for p in self.spec.plan], source="operator")
-
-
-def primitive_from_spec(p: PrimitiveSpec) -> Primitive:
-    params: dict[str, object] = {}
-    if p.primitive == "goto":
-        params = {"x": p.x, "y": p.y}
-    elif p.primitive == "depth":
-        params = {"z": p.z}
-    elif p.primitive == "heading":
-        params = {"heading": p.heading}
-    elif p.primitive in ("hover", "waitForTarget"):
-        params = {"steps": p.steps}
-    elif p.primitive == "trackPipeline":
-        params = {"to_index": p.to_index}
-    sensor = p.sensor
-    if p.primitive == "trackPipeline" and sensor is None:
-        sensor = "camera"
-    return Primitive(p.primitive, params, sensor=sensor)
 
 
 # ------------------------------------------------------------------ bundled scenarios

@@ -15,7 +15,7 @@ from __future__ import annotations
 import itertools
 import reprlib
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import yaml
 from pydantic import (
@@ -30,6 +30,7 @@ from pydantic import (
 )
 
 from auvplan.errors import AuvplanError
+from auvplan.mission.primitives.registry import PRIMITIVES
 
 # ------------------------------------------------------------------ limits
 MAX_FILE_BYTES = 1 << 20  # 1 MiB: a mission file is a few kB of YAML
@@ -354,23 +355,20 @@ Event = Annotated[
 ]
 
 
-class PrimitiveSpec(_Strict):
-    """One primitive of an operator-written plan (see docs/missions.md for each one)."""
+if TYPE_CHECKING:
+    PrimitiveName = str
+else:  # the registry's names, so a new primitive needs no line here
+    PrimitiveName = Literal[tuple(PRIMITIVES)]
 
-    primitive: Literal[
-        "initializeVehicle",
-        "heading",
-        "depth",
-        "goto",
-        "trackPipeline",
-        "waitForTarget",
-        "followTarget",
-        "hover",
-        "surface",
-        "emergencySurface",
-        "stopVehicle",
-        "alarm",
-    ]
+
+class PrimitiveSpec(_Strict):
+    """One primitive of an operator-written plan (see docs/missions.md for each one).
+
+    The fields are every primitive's parameters, as a mission file writes them; each
+    primitive's class (mission/primitives/, by name in PRIMITIVES) says which it takes and
+    which it requires, and builds itself from this entry (`primitive_from_spec`)."""
+
+    primitive: PrimitiveName
     x: Coordinate | None = Field(default=None, description=_CELL)
     y: Coordinate | None = Field(default=None, description=_CELL)
     z: Coordinate | None = Field(default=None, description=_CELL)
@@ -914,14 +912,6 @@ def _check_sensor_event(ev: SensorFails, where: str, m: MissionFile, problems: l
         problems.append(f"{where}: sonar_fails, but vehicle.sensors.imaging_sonar is not fitted")
 
 
-_PRIMITIVE_NEEDS = {
-    "goto": ("x", "y"),
-    "depth": ("z",),
-    "heading": ("heading",),
-    "hover": ("steps",),
-}
-_PIPELINE_ONLY = ("trackPipeline",)
-_WHALE_ONLY = ("waitForTarget", "followTarget")
 BASE_CAPABILITIES = ("thrusters", "camera", "imaging_sonar", "pressure_sensor", "imu")
 
 
@@ -940,7 +930,8 @@ def _check_primitive(
     prim: PrimitiveSpec, where: str, m: MissionFile, cells: int, problems: list[str]
 ) -> None:
     size = m.world.size
-    for name in _PRIMITIVE_NEEDS.get(prim.primitive, ()):
+    kind = PRIMITIVES[prim.primitive]
+    for name in kind.required:
         if getattr(prim, name) is None:
             problems.append(f"{where}: {prim.primitive} needs the parameter '{name}'")
     for axis, name in enumerate("xyz"):
@@ -948,9 +939,7 @@ def _check_primitive(
         if v is not None and not 0 <= v < size[axis]:
             problems.append(f"{where}.{name}: {v} is outside the world (size {size[axis]})")
     pipeline = isinstance(m.mission, PipelineMission)
-    if (prim.primitive in _PIPELINE_ONLY and not pipeline) or (
-        prim.primitive in _WHALE_ONLY and pipeline
-    ):
+    if kind.missions and m.mission.type not in kind.missions:
         problems.append(f"{where}: {prim.primitive} does not belong in a {m.mission.type} mission")
     if prim.to_index is not None and pipeline and not 0 <= prim.to_index <= cells:
         problems.append(

@@ -55,7 +55,7 @@ Coords = tuple[list[float], ...]
 # ---------------------------------------------------------------------- public API
 def count_replans(log: RunLog) -> int:
     """Adapter calls after the initial plan (the initial plan is not a replan)."""
-    return sum(1 for r in log.replans if r.cause != "initial plan")
+    return len(log.replans)
 
 
 def run_heading(log: RunLog, title: str | None = None) -> tuple[str, str]:
@@ -144,8 +144,6 @@ def plot_energy(log: RunLog, path: str | Path, title: str | None = None) -> Path
     ax.plot(steps, battery, color=VEHICLE, linewidth=1.8, label="battery")
     first = True
     for r in log.replans:
-        if r.cause == "initial plan":
-            continue
         ax.axvline(
             r.step, color=REPLAN, linewidth=0.9, alpha=0.7, label="replan" if first else None
         )
@@ -541,7 +539,7 @@ def _draw_vehicle(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
 
 
 def _draw_replans(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
-    replans = [r for r in log.replans if r.cause != "initial plan"]
+    replans = log.replans
     cells = [log.cell_at(r.step) for r in replans]
     pts = [c for c in cells if c is not None]
     if not pts:

@@ -185,11 +185,11 @@ def _has_whale(log: RunLog) -> bool:
 
 
 def _replans_numbered(log: RunLog) -> list[tuple[str, Any]]:
-    """(label, record) per adapter call: "initial" for the initial plan, else 1, 2, ..."""
+    """(label, record) per adapter call: "initial" for the initial call, else 1, 2, ..."""
     out: list[tuple[str, Any]] = []
     n = 0
-    for r in log.replans:
-        if r.cause == "initial plan":
+    for r in log.adapter_calls:
+        if r.kind == "initial":
             out.append(("initial", r))
         else:
             n += 1
@@ -1039,7 +1039,7 @@ def _tiles(log: RunLog) -> str:
             f"{log.energy_used_wh:.1f} Wh",
             f"of {log.battery_start_wh:.0f} Wh" if log.battery_start_wh else "",
         ),
-        ("replans", "replans", str(count_replans(log)), f"{len(log.replans)} adapter calls"),
+        ("replans", "replans", str(count_replans(log)), f"{len(log.adapter_calls)} adapter calls"),
         (
             "planning",
             "planning time",
@@ -1145,7 +1145,7 @@ def _fmt(value: Any, unit: str = "") -> str:
 
 def _summary_table(log: RunLog, title: str | None) -> str:
     row = summary_row(ScenarioResult(title or log.scenario, log))
-    algorithms = ", ".join(dict.fromkeys(r.algorithm for r in log.replans)) or None
+    algorithms = ", ".join(dict.fromkeys(r.algorithm for r in log.adapter_calls)) or None
     left = log.step_records[-1].battery_wh if log.step_records else log.battery_start_wh
     fields: list[tuple[str, str, str]] = [
         ("scenario", "Scenario", _fmt(log.scenario)),

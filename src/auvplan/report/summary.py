@@ -68,7 +68,7 @@ def _ms(seconds: float) -> float:
 def summary_row(result: ScenarioResult) -> dict[str, Any]:
     """The summary of one run as a flat dict of plain values."""
     log = result.log
-    times = [r.seconds for r in log.replans]
+    times = [r.seconds for r in log.adapter_calls]
     whale = log.whale or {}
     pipeline = log.pipeline or {}
     return {
@@ -81,7 +81,7 @@ def summary_row(result: ScenarioResult) -> dict[str, Any]:
         "steps": log.steps,
         "energy_used_wh": round(log.energy_used_wh, 3),
         "replans": count_replans(log),
-        "adapter_calls": len(log.replans),
+        "adapter_calls": len(log.adapter_calls),
         "planning_ms_total": _ms(sum(times)),
         "planning_ms_max": _ms(max(times)) if times else 0.0,
         "inspected_fraction": pipeline.get("inspected_fraction"),

@@ -40,7 +40,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from auvplan.errors import AuvplanError
-from auvplan.mission.primitives import Plan, Primitive
+from auvplan.mission.primitives import Plan, Primitive, make_primitive
 from auvplan.world.grid import ACTION_NAMES, HEADING_NAMES, Cell, Grid
 
 PERCEPTION_TYPES = ("obstacle", "drift", "whale")
@@ -420,7 +420,7 @@ def primitive_detail(prim: Primitive) -> dict[str, Any]:
     }
 
 
-EMERGENCY_PRIMITIVE = Primitive("emergencySurface")
+EMERGENCY_PRIMITIVE = make_primitive("emergencySurface")
 
 
 @dataclass

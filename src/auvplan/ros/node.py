@@ -44,7 +44,7 @@ from auvplan.adapter.adapter import MissionAdapter, ReplanRecord
 from auvplan.adapter.pipeline import advance_phase
 from auvplan.errors import AuvplanError
 from auvplan.mission.mission import Mission, load_mission
-from auvplan.mission.primitives import Plan, Primitive
+from auvplan.mission.primitives import Plan, make_primitive
 from auvplan.mission.schema import Algorithm
 from auvplan.ros.messages import (
     DriftPerception,
@@ -468,7 +468,7 @@ class AdapterCore:
                 if plan is None:
                     msg = emergency_message(self.seq, cause, snap.step, reason, record, **extra)
                     self.emergency, self.mode = True, "emergency"
-                    self.plan = Plan([Primitive("emergencySurface")], "executive")
+                    self.plan = Plan([make_primitive("emergencySurface")], "executive")
                 else:
                     msg = plan_message(
                         plan, self.seq, cause, snap.step, record=record, sensor=sensor, **extra
@@ -499,7 +499,7 @@ class AdapterCore:
             p = self.mission.pipeline
             assert p is not None
             if snap.phase > len(p.segments):
-                plan = Plan([Primitive("surface")], source="adapter")
+                plan = Plan([make_primitive("surface")], source="adapter")
             else:
                 r = self.adapter.replan_pipeline(snap.model, v, snap.phase, cause, snap.step)
                 record, sensor = r.record, r.sensor

@@ -6,7 +6,7 @@ Reports, the CLI's JSON and the tests read this object, never the simulator's in
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any, Literal, TypeVar
 
 from auvplan.adapter.record import ReplanRecord
@@ -81,7 +81,12 @@ class SceneInfo:
 
 @dataclass
 class RunLog:
-    """The complete record of one mission run."""
+    """The complete record of one mission run.
+
+    `adapter_calls` lists every call of the mission adapter in order, each with its `kind`:
+    "initial" for the call that made the first plan (pipeline: the initial plan; whale: the
+    first follow policy), "replan" for every later one. `replans` are the latter only.
+    """
 
     scenario: str
     mission_type: str
@@ -94,7 +99,7 @@ class RunLog:
     battery_start_wh: float = 0.0
     trajectory: list[Cell] = field(default_factory=list)
     step_records: list[StepRecord] = field(default_factory=list)
-    replans: list[ReplanRecord] = field(default_factory=list)
+    adapter_calls: list[ReplanRecord] = field(default_factory=list)
     events: list[EventRecord] = field(default_factory=list)
     plan: list[str] = field(default_factory=list)
     final_plan: list[str] = field(default_factory=list)
@@ -103,6 +108,11 @@ class RunLog:
     pipeline: dict[str, Any] | None = None
     max_steps: int = 0
     surfaced: bool = False
+
+    @property
+    def replans(self) -> list[ReplanRecord]:
+        """The adapter calls after the initial plan (kind "replan")."""
+        return [r for r in self.adapter_calls if r.kind == "replan"]
 
     def world_size(self) -> Cell:
         """The world's size, or the trajectory's extent when the log has no scene."""
@@ -141,6 +151,7 @@ class RunLog:
             "energy_used": round(self.energy_used_wh, 6),
             "energy_unit": "Wh",
             "battery_start": round(self.battery_start_wh, 6),
+            "adapter_calls": [asdict(r) for r in self.adapter_calls],
             "replans": [asdict(r) for r in self.replans],
             "trajectory": [list(c) for c in self.trajectory],
             "events": [asdict(e) for e in self.events],
@@ -181,7 +192,7 @@ class RunLog:
             battery_start_wh=_field(data, "battery_start", float),
             trajectory=_field(data, "trajectory", lambda v: [_cell(c) for c in v]),
             step_records=_field(data, "step_records", lambda v: [_step_record(r) for r in v]),
-            replans=_field(data, "replans", lambda v: [_record(ReplanRecord, r) for r in v]),
+            adapter_calls=_adapter_calls(data),
             events=_field(data, "events", lambda v: [_record(EventRecord, e) for e in v]),
             plan=_field(data, "plan", lambda v: [str(p) for p in v]),
             final_plan=_field(data, "final_plan", lambda v: [str(p) for p in v]),
@@ -196,7 +207,7 @@ class RunLog:
 _RUNLOG_KEYS = frozenset(
     (
         "scenario mission_type seed replanner outcome reason steps energy_used energy_unit "
-        "battery_start replans trajectory events plan final_plan step_records scene "
+        "battery_start adapter_calls replans trajectory events plan final_plan step_records scene "
         "max_steps surfaced pipeline"
     ).split()
 )
@@ -221,6 +232,28 @@ def _field(
         raise AuvplanError(f"run log: field '{key}': {exc}") from None
     except (TypeError, ValueError, KeyError, IndexError, AttributeError) as exc:
         raise AuvplanError(f"run log: field '{key}': malformed ({exc})") from None
+
+
+def _adapter_calls(data: Mapping[str, Any]) -> list[ReplanRecord]:
+    """`adapter_calls`, each kind "initial" or "replan"; `replans` must be the latter. A log
+    written before `adapter_calls` existed lists every call in `replans`, the initial plan
+    as the call whose cause is "initial plan"."""
+    records = _field(data, "replans", lambda v: [_record(ReplanRecord, r) for r in v])
+    if "adapter_calls" not in data:
+        return [
+            replace(r, kind="initial" if r.cause == "initial plan" else "replan") for r in records
+        ]
+    calls = _field(data, "adapter_calls", lambda v: [_record(ReplanRecord, r) for r in v])
+    bad = [r.kind for r in calls if r.kind not in ("initial", "replan")]
+    if bad:
+        raise AuvplanError(
+            f"run log: field 'adapter_calls': kind must be initial or replan (got {bad[0]!r:.60})"
+        )
+    if records != [r for r in calls if r.kind == "replan"]:
+        raise AuvplanError(
+            "run log: field 'replans': must be the adapter_calls of kind replan, in order"
+        )
+    return calls
 
 
 def _is(value: Any, kind: type) -> bool:

@@ -1,10 +1,16 @@
 """The closed loop: executive over the simulated ground truth, with scripted events.
 
 Each step: fire the events due; sensors perceive the truth and update the world model; the
-executive selects an action (capability check included); the truth applies it (and any
-current's push); the battery pays its energy; the status monitor compares the outcome with
-the plan. The run ends when the plan is exhausted, the vehicle surfaces after an emergency,
-the battery dies, or `max_steps` is reached. Everything is written to a :class:`RunLog`.
+executive selects an action (capability check included); the world stepper applies it on
+the truth (the move, any current's push, the energy: sim/stepper.py, the same function the
+Gymnasium environments step with); the status monitor compares the outcome with the plan.
+The run ends when the plan is exhausted, the vehicle surfaces after an emergency, the
+battery dies, or `max_steps` is reached. Everything is written to a :class:`RunLog`.
+
+The simulator talks to the executive through its methods (`initial_plan`, `decide`,
+`perceived`, `observed_target`, `monitor`, `mission_timed_out`) and reads what it reports;
+it knows no mission kind: the mission's task (tasks/) judges the outcome and writes its
+section of the log.
 """
 
 from __future__ import annotations
@@ -13,16 +19,14 @@ import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter, ProgressFactory
 from auvplan.executive import Decision, Executive
-from auvplan.mission.events import apply_event, current_fields, due_events
+from auvplan.mission.events import current_fields
 from auvplan.mission.mission import Mission, current_from_spec
 from auvplan.sim.log import EventRecord, RunLog, SceneInfo, StepRecord
+from auvplan.sim.stepper import WorldStepper
 from auvplan.vehicle import Mode, VehicleState
-from auvplan.world.grid import ACTION_NAMES, Cell, chebyshev
+from auvplan.world.grid import ACTION_NAMES
 from auvplan.world.model import WorldModel
 from auvplan.world.truth import WorldTruth
-
-BELIEF_SAMPLE_EVERY = 5
-BELIEF_SAMPLE_SIZE = 40
 
 
 class Simulation:
@@ -39,14 +43,13 @@ class Simulation:
         self.seed = mission.spec.seed if seed is None else seed
         self.replan = mission.spec.adapter.replan if replan is None else replan
         self.rng = np.random.default_rng(self.seed)
-        self.truth: WorldTruth = mission.new_truth()
+        self.stepper = WorldStepper.for_mission(mission)
+        self.truth: WorldTruth = self.stepper.truth
         self.model: WorldModel = mission.new_world_model()
         self.vehicle: VehicleState = mission.new_vehicle()
         self.adapter = MissionAdapter(mission, seed=self.seed, learning_progress=learning_progress)
         self.executive = Executive(mission, self.adapter, self.replan)
-        self.fired: set[int] = set()
-        self.belief: list[dict[str, object]] = []
-        self.inspected: dict[int, str] = {}
+        self._target_seen = False
         self.log = RunLog(
             scenario=mission.name,
             mission_type=mission.kind,
@@ -99,22 +102,13 @@ class Simulation:
     def _act(self, decision: Decision, step: int) -> None:
         v = self.vehicle
         assert decision.action is not None
-        before = v.cell
-        outcome = self.truth.move(v.cell, v.heading, decision.action, step, self.rng)
-        cur = self.truth.current_at(before)
-        energy = float(
-            self.mission.energy.step_energy(
-                decision.action,
-                v.heading,
-                None if cur is None else np.asarray(cur.direction),
-                0.0 if cur is None else cur.strength,
-            )
-        )
-        v.cell, v.heading = outcome.cell, outcome.heading
-        v.battery_wh = max(0.0, v.battery_wh - energy)
-        self.log.energy_used_wh += energy
+        done = self.stepper.move(v, decision.action, step, self.rng)
+        outcome = done.move
+        self.log.energy_used_wh += done.energy_wh
         self.log.trajectory.append(v.cell)
-        self.executive.monitor(decision, before, v, self.model, outcome.pushed, outcome.blocked)
+        self.executive.monitor(
+            decision, done.origin, v, self.model, outcome.pushed, outcome.blocked
+        )
         self.log.step_records.append(
             StepRecord(
                 step=step,
@@ -123,14 +117,13 @@ class Simulation:
                 cell=v.cell,
                 heading=v.heading_name,
                 battery_wh=round(v.battery_wh, 6),
-                energy_wh=round(energy, 6),
+                energy_wh=round(done.energy_wh, 6),
                 pushed=outcome.pushed,
                 whale_cell=self.truth.whale_cell(step + 1),
                 contact=outcome.blocked,
-                phase=self.executive.phase if self.mission.pipeline is not None else None,
+                phase=self.executive.phase,
             )
         )
-        self._inspect()
 
     # ------------------------------------------------------------------ perception
     def _perceive(self, step: int) -> None:
@@ -156,9 +149,8 @@ class Simulation:
             return
         detected = camera.perceive(v.cell, v.heading, whale, self.rng)
         if detected:
-            w = self.executive.whale
-            if w.first_perceived_step is None:
-                w.first_perceived_step = step
+            if not self._target_seen:
+                self._target_seen = True
                 self.log.events.append(
                     EventRecord(
                         step,
@@ -170,43 +162,12 @@ class Simulation:
             if self.log.step_records:
                 self.log.step_records[-1].whale_perceived = True
         self.model.observe_whale(camera, v.cell, v.heading, whale if detected else None, step)
-        self._trace_belief(step)
-
-    def _trace_belief(self, step: int) -> None:
-        """Log the belief: its mean and spread every step, a sample of its particles every
-        BELIEF_SAMPLE_EVERY steps (for the figures and the report)."""
-        b = self.model.whale_belief
-        if b is None or not b.started or (self.belief and self.belief[-1]["step"] == step):
-            return
-        entry: dict[str, object] = {
-            "step": step,
-            "mean": [round(float(x), 3) for x in b.mean],
-            "spread": round(b.spread, 4),
-        }
-        if step % BELIEF_SAMPLE_EVERY == 0:
-            entry["particles"] = np.round(b.sample(BELIEF_SAMPLE_SIZE), 2).tolist()
-        self.belief.append(entry)
-
-    def _inspect(self) -> None:
-        """Truth-side bookkeeping: pipeline cells imaged by a working sensor."""
-        pipeline = self.mission.pipeline
-        prim = self.executive.current
-        if pipeline is None or prim is None or prim.name != "trackPipeline":
-            return
-        levels = self.adapter.sensor_levels(self.vehicle)
-        if levels is None or levels.name != prim.sensor:
-            return
-        for i, c in enumerate(pipeline.cells):
-            if i not in self.inspected and chebyshev(c, self.vehicle.cell) <= levels.view:
-                self.inspected[i] = levels.name
+        self.executive.observed_target(self.model, step, detected)
 
     # ------------------------------------------------------------------ events
     def _fire_events(self, step: int) -> None:
-        events = self.mission.spec.events
-        for i in due_events(events, self.fired, step, self.vehicle.cell):
-            self.fired.add(i)
-            effect = apply_event(events[i], self.truth, self.vehicle)
-            self.log.events.append(EventRecord(step, events[i].kind, effect.detail, effect.data))
+        for e in self.stepper.fire_events(step, self.vehicle):
+            self.log.events.append(EventRecord(step, e.kind, e.effect.detail, e.effect.data))
 
     # ------------------------------------------------------------------ results
     def _finish(self, step: int) -> None:
@@ -214,7 +175,7 @@ class Simulation:
         log.steps = step
         log.max_steps = self.mission.spec.max_steps
         log.surfaced = v.cell[2] == 0
-        log.replans = list(ex.replans)
+        log.adapter_calls = list(ex.adapter_calls)
         log.plan = log.plan or ex.plan.describe()
         log.final_plan = ex.plan.describe()
         log.events.extend(EventRecord(s, "alarm", text) for s, text in ex.status.notes)
@@ -223,16 +184,7 @@ class Simulation:
             v.mode = Mode.SURFACED
         outcome, reason = self._outcome(step)
         log.outcome, log.reason = outcome, reason  # type: ignore[assignment]
-        if self.mission.pipeline is not None:
-            n = len(self.mission.pipeline.cells)
-            log.pipeline = {
-                "inspected_fraction": round(len(self.inspected) / n, 4),
-                "inspected_with": sorted(set(self.inspected.values())),
-                "reached_end": ex.pipeline_done,
-                "legs": len(self.mission.pipeline.segments),
-            }
-        if self.mission.kind == "whale_tracking":
-            log.whale = self._whale_summary()
+        ex.task.summarize(log, self.truth)
 
     def _outcome(self, step: int) -> tuple[str, str]:
         """The outcome and its reason. A run ends safely at the surface; one that ends
@@ -267,73 +219,7 @@ class Simulation:
         ex = self.executive
         if ex.status.outcome is not None:
             return ex.status.outcome, ex.status.reason
-        if self.mission.pipeline is None:
-            return self._whale_outcome(step)
-        max_steps = f"max_steps ({self.mission.spec.max_steps}) reached"
-        if ex.pipeline_done:
-            reason = "pipeline inspected from the entrance to the end; surfaced"
-            return "completed", reason + (
-                f"; {max_steps} during the final surface" if ex.timed_out else ""
-            )
-        if ex.timed_out:
-            return "failed", f"{max_steps} before the pipeline's end"
-        return "failed", "the plan ended before the pipeline's end was reached"
-
-    def _whale_outcome(self, step: int) -> tuple[str, str]:
-        w = self.executive.whale
-        m = self.mission.spec.mission
-        need = int(getattr(m, "min_tracking_steps", 1))
-        if self._collided():
-            return "failed", "the vehicle hit the whale"
-        if w.tracking_steps >= need:
-            if w.lost_step is None:
-                return "completed", f"followed the whale for {w.tracking_steps} steps"
-            return "completed", (
-                f"followed the whale for {w.tracking_steps} steps, lost it at step "
-                f"{w.lost_step} and returned to the start"
-            )
-        if w.first_perceived_step is None:
-            return "failed", "the whale was never perceived"
-        return "failed", (
-            f"track lost at step {w.lost_step} after {w.tracking_steps} steps of following "
-            f"(fewer than {need}); returned to the start"
-            if w.lost_step is not None
-            else f"followed for only {w.tracking_steps} steps (fewer than {need})"
-        )
-
-    def _collided(self) -> bool:
-        return any(
-            r.whale_cell is not None and r.whale_cell == r.cell for r in self.log.step_records
-        )
-
-    def _whale_summary(self) -> dict[str, object]:
-        w = self.executive.whale
-        start = self.mission.spec.world.start
-        after = self.log.trajectory[w.lost_step :] if w.lost_step is not None else []
-        returned = w.lost_step is not None and any(c == start for c in after)
-        dists = [
-            chebyshev(r.cell, r.whale_cell)
-            for r in self.log.step_records
-            if r.whale_cell is not None and r.primitive.startswith("followTarget")
-        ]
-        return {
-            "first_perceived_step": w.first_perceived_step,
-            "tracking_steps": w.tracking_steps,
-            "track_lost_step": w.lost_step,
-            "returned_to_start": returned,
-            "mean_follow_distance": round(float(np.mean(dists)), 4) if dists else None,
-            "tracker": getattr(self.mission.spec.mission, "tracker", "thesis"),
-            "spread_limit": self._spread_limit(),
-            "belief": self.belief,
-            "planning_s": [round(t, 6) for t in getattr(w, "planning_s", [])],
-            "whale_path": [list(self.truth.whale_cell(t) or ()) for t in range(self.log.steps + 1)],
-        }
-
-    def _spread_limit(self) -> float | None:
-        m = self.mission.spec.mission
-        if getattr(m, "tracker", "thesis") != "belief":
-            return None
-        return float(m.belief.spread_limit)  # type: ignore[union-attr]
+        return ex.task.outcome(self.log, ex.timed_out)
 
     def final_scene(self) -> SceneInfo:
         """The scene as it ended: currents and obstacles that appeared during the run too,
@@ -351,10 +237,6 @@ class Simulation:
         """The scene at the start: charted obstacles and the currents there from the start."""
         m = self.mission
         spec = m.spec
-        area = None
-        if m.kind == "whale_tracking":
-            a = spec.mission.area  # type: ignore[union-attr]
-            area = (a.lo, a.hi)
         currents = [{**current_fields(current_from_spec(c)), "step": None} for c in spec.currents]
         boxes = [
             {"lo": list(b.lo), "hi": list(b.hi), "except": [], "step": None}
@@ -366,14 +248,10 @@ class Simulation:
             pipeline=m.pipeline.cells if m.pipeline else [],
             currents=currents,
             obstacles=sorted(self.truth.blocked),
-            area=area,
+            area=m.area,
             start_heading=spec.world.start_heading,
             obstacle_boxes=boxes,
         )
-
-
-def _inside(cell: Cell, lo: Cell, hi: Cell) -> bool:
-    return all(lo[i] <= cell[i] <= hi[i] for i in range(3))
 
 
 def run_mission(
