@@ -45,7 +45,7 @@ from auvplan.mdp import (
 from auvplan.mdp._budget import TIME_LIMIT
 from auvplan.mdp.learners import dyna_q, q_learning
 from auvplan.mission.mission import Mission
-from auvplan.mission.primitives import Plan, PlannedStep, Primitive
+from auvplan.mission.primitives import Plan, PlannedStep, Primitive, make_primitive
 from auvplan.mission.schema import PipelineMission, WhaleMission
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import Cell, SimpleAction, action_effect
@@ -610,10 +610,11 @@ def pipeline_plan(planned: list[PlannedStep], phases: list[int], sensor: str) ->
         if prims and prims[-1].name == kind and prims[-1].steps is not None:
             prims[-1].steps.append(step)
         else:
-            prims.append(Primitive(kind, {}, [step], sensor if kind == "trackPipeline" else None))
+            sensor_of = sensor if kind == "trackPipeline" else None
+            prims.append(make_primitive(kind, {}, [step], sensor_of))
     for p in prims:
         _set_params(p)
-    prims.append(Primitive("surface"))
+    prims.append(make_primitive("surface"))
     return Plan(prims, source="adapter")
 
 
