@@ -148,14 +148,6 @@ class Executive:
         self.adapter_calls.append(replace(record, kind=kind))
 
     @property
-    def replans(self) -> list[ReplanRecord]:
-        """The adapter calls after the initial plan."""
-        return [r for r in self.adapter_calls if r.kind == "replan"]
-
-    def remaining_plan(self) -> list[str]:
-        return self.plan.describe()[self.index :]
-
-    @property
     def phase(self) -> int | None:
         """The mission's progress, as the task measures it (None: the kind has none)."""
         return self.task.phase

@@ -48,6 +48,7 @@ class WhaleTracking(Task):
         spec = mission.spec.mission
         assert isinstance(spec, WhaleMission)
         self.spec: WhaleMission = spec
+        self._called = False
         self.follower: WhaleFollower = make_tracker(mission, adapter, self._record_policy)
         self.tracker = self.follower
         self.belief: list[dict[str, Any]] = []
@@ -56,8 +57,6 @@ class WhaleTracking(Task):
         """The tracker's adapter calls: the first policy is the initial one."""
         self.record(record, "replan" if self._called else "initial")
         self._called = True
-
-    _called = False
 
     def initial_plan(self, vehicle: VehicleState, model: WorldModel, step: int) -> TaskPlan:
         start = self.mission.spec.world.start
