@@ -66,7 +66,7 @@ def latency(repeats: int = 5, scenario: str = "pipeline-current") -> list[dict[s
     times: list[float] = []
     states: list[int] = []
     for log in logs:
-        for r in log.replans[1:]:
+        for r in log.replans:
             times.append(r.seconds)
             states.append(r.n_states)
     arr = np.array(times) * 1e3
@@ -93,8 +93,8 @@ def algorithms(scenario: str = "pipeline-current") -> list[dict[str, Any]]:
             overrides["adapter.learning_steps"] = [steps]
         # two repeats of the same run: the first warms the caches, the second is measured
         log = campaign_logs({"missions": [scenario], "overrides": overrides, "repeats": 2})[1]
-        first = log.replans[0]
-        later = [r.seconds for r in log.replans[1:]]
+        first = log.adapter_calls[0]
+        later = [r.seconds for r in log.replans]
         rows.append(
             {
                 "algorithm": alg,
@@ -103,7 +103,7 @@ def algorithms(scenario: str = "pipeline-current") -> list[dict[str, Any]]:
                 "first plan ms": round(first.seconds * 1e3, 1),
                 "replans": len(later),
                 "median replan ms": round(statistics.median(later) * 1e3, 1) if later else None,
-                "total planning ms": round(sum(r.seconds for r in log.replans) * 1e3, 1),
+                "total planning ms": round(sum(r.seconds for r in log.adapter_calls) * 1e3, 1),
                 "energy Wh": round(log.energy_used_wh, 1),
                 "steps": log.steps,
             }
