@@ -83,7 +83,8 @@ def without_seconds(log: dict[str, Any]) -> dict[str, Any]:
     """A run log without the replans' wall-clock seconds (the one field that differs
     between two runs of the same mission and seed)."""
     out = dict(log)
-    out["replans"] = [{k: v for k, v in r.items() if k != "seconds"} for r in log["replans"]]
+    for key in ("adapter_calls", "replans"):
+        out[key] = [{k: v for k, v in r.items() if k != "seconds"} for r in log[key]]
     return out
 
 
@@ -111,7 +112,7 @@ def test_rows_equal_auvplan_run_json(tmp_path: Path, local_ray: None) -> None:
             assert res.exit_code in (0, 1), res.output
             ref = json.loads(res.stdout)
             row = rows[run.key]
-            replans = [r for r in ref["replans"] if r["cause"] != "initial plan"]
+            replans = ref["replans"]  # the adapter calls after the initial one
             assert row["mission"] == run.mission
             assert row["overrides"] == {"max_steps": run.data["max_steps"]}
             assert row["seed"] == ref["seed"] == run.seed
@@ -125,7 +126,7 @@ def test_rows_equal_auvplan_run_json(tmp_path: Path, local_ray: None) -> None:
             assert row["battery_start"] == ref["battery_start"]
             assert row["duration_s"] == pytest.approx(ref["steps"] * 10.0)
             assert row["replans"] == len(replans)
-            assert row["adapter_calls"] == len(ref["replans"])
+            assert row["adapter_calls"] == len(ref["adapter_calls"])
             assert len(row["latencies_s"]) == len(replans)
             assert row["first_perceived_step"] == ref.get("first_perceived_step")
             assert row["tracking_steps"] == ref.get("tracking_steps")
