@@ -3,10 +3,17 @@ against cases whose answer is known."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
-from auvplan.adapter.belief_tracking import course_index, course_models, qmdp_action
+from auvplan.adapter.belief_tracking import (
+    course_index,
+    course_models,
+    detection_chance,
+    qmdp_action,
+)
 from auvplan.mdp.pomcp import pomcp
 from auvplan.mission.mission import load_mission
 from auvplan.sim.runner import run_mission
@@ -58,6 +65,49 @@ def test_a_non_detection_in_view_lowers_the_weight_of_particles_in_view() -> Non
     assert belief.w.sum() == pytest.approx(1.0)
 
 
+def test_a_turn_bends_the_course_by_at_most_turn_deg_and_keeps_the_speed() -> None:
+    """turn_prob 1, no wobble: every particle turns each step by an angle in
+    [-turn_deg, turn_deg], at the same speed."""
+    belief = WhaleBelief(5000, seed=9, motion=WhaleMotionModel(1.0, 0.0, 1.0, turn_deg=45.0))
+    belief.start((15, 15, 15))
+    before = belief.vel.copy()
+    belief.predict()
+    angle = np.degrees(
+        np.arctan2(belief.vel[:, 1], belief.vel[:, 0]) - np.arctan2(before[:, 1], before[:, 0])
+    )
+    angle = (angle + 180.0) % 360.0 - 180.0
+    assert np.abs(angle).max() <= 45.0 + 1e-9
+    assert np.abs(angle).max() > 40.0  # the whole range is drawn
+    assert np.linalg.norm(belief.vel, axis=1) == pytest.approx(np.linalg.norm(before, axis=1))
+
+
+def test_the_first_sighting_is_weighed_by_the_looks_that_saw_nothing() -> None:
+    """A camera that never misses (P_d = 1, range 5) looked east from (10, 10, 10) for three
+    steps and saw nothing; then it sees the whale at (15, 10, 10), on the edge of its range.
+    A particle's weight is prod_k (1 - [round(p - k v) in view]): a whale swimming east
+    would have been in view a step before, so the courses that keep weight are those whose
+    past lay beyond the range: from the east, or fast across. Without the looks, every
+    course is kept."""
+    camera = Camera(range_cells=5.0, fov_deg=180.0, detection_prob=1.0)
+    belief = WhaleBelief(4000, seed=10, motion=WhaleMotionModel(0.0, 0.0, 1.0, memory=3))
+    for _ in range(3):
+        belief.update(camera, (10, 10, 10), 1, None)
+    assert not belief.started and len(belief.looks) == 3
+    belief.update(camera, (10, 10, 10), 1, (15, 10, 10))
+    assert belief.started and not belief.looks
+    fresh = WhaleBelief(4000, seed=10, motion=WhaleMotionModel(0.0, 0.0, 1.0, memory=3))
+    fresh.update(camera, (10, 10, 10), 1, (15, 10, 10))
+
+    def past_in_view(b: WhaleBelief, k: int) -> float:
+        past = np.rint(b.pos - k * b.vel).astype(np.int64)
+        return float(camera.in_view_many((10, 10, 10), 1, past).mean())
+
+    for k in (1, 2, 3):  # the pasts in view are gone, but for the resampling's jitter
+        assert past_in_view(belief, k) < 0.2 < 0.4 < past_in_view(fresh, k)
+    assert belief.mean_velocity[0] < -0.2  # from the east, on average
+    assert abs(fresh.mean_velocity[0]) < 0.05
+
+
 def test_particles_stay_in_the_world() -> None:
     belief = WhaleBelief(500, seed=4, bounds=(10, 10, 10))
     belief.start((9, 9, 9))
@@ -96,6 +146,79 @@ def test_qmdp_on_a_sure_belief_is_the_mdp_policy() -> None:
         assert qmdp_action(models, belief, vehicle, heading, camera, 0.0) == want
 
 
+def test_detection_chance_over_one_step_is_the_weight_in_view_times_p_d() -> None:
+    """P_1(detect | a) = P_d * the weight of the particles, moved one step, in view from
+    the pose a leads to: computed here particle by particle with Camera.in_view."""
+    from auvplan.world.grid import N_ACTIONS, action_effect
+
+    camera = Camera(range_cells=4.0, fov_deg=120.0, detection_prob=0.5)
+    belief = WhaleBelief(300, seed=11)
+    belief.start((10, 10, 10))
+    for _ in range(3):
+        belief.predict()
+    vehicle, heading = (8, 10, 10), 1
+    got = detection_chance(belief, vehicle, heading, camera, horizon=1)
+    for a in range(N_ACTIONS):
+        delta, h = action_effect(a, heading)
+        cell = (int(vehicle[0] + delta[0]), int(vehicle[1] + delta[1]), int(vehicle[2] + delta[2]))
+        ahead = np.rint(belief.pos + belief.vel).astype(int)
+        want = 0.5 * sum(
+            w for w, p in zip(belief.w, ahead, strict=True) if camera.in_view(cell, int(h), p)
+        )
+        assert got[a] == pytest.approx(want)
+
+
+def test_detection_chance_over_two_steps_is_the_best_continuation() -> None:
+    """P_2(detect | a) = max_a2 [1 - sum_i w_i (1 - P_d v1_i)(1 - P_d v2_i)], brute force."""
+    from auvplan.world.grid import N_ACTIONS, action_effect
+
+    camera = Camera(range_cells=3.0, fov_deg=90.0, detection_prob=0.4)
+    belief = WhaleBelief(200, seed=12)
+    belief.start((10, 10, 10))
+    belief.predict()
+    vehicle, heading = (9, 8, 10), 0
+    got = detection_chance(belief, vehicle, heading, camera, horizon=2)
+    for a in range(N_ACTIONS):
+        d1, h1 = action_effect(a, heading)
+        c1 = np.asarray(vehicle) + d1
+        v1 = camera.sees(np.rint(belief.pos + belief.vel).astype(int) - c1, int(h1))
+        best = 0.0
+        for a2 in range(N_ACTIONS):
+            d2, h2 = action_effect(a2, int(h1))
+            v2 = camera.sees(np.rint(belief.pos + 2 * belief.vel).astype(int) - (c1 + d2), int(h2))
+            best = max(best, 1.0 - float(belief.w @ ((1 - 0.4 * v1) * (1 - 0.4 * v2))))
+        assert got[a] == pytest.approx(best)
+    assert (got >= detection_chance(belief, vehicle, heading, camera, horizon=1) - 1e-12).all()
+
+
+def test_energy_slack_takes_the_cheapest_action_near_the_best() -> None:
+    """slack 0: QMDP's argmax; a slack as large as every value gap: the action of least
+    energy (hover); a small slack: the cheapest of the actions within it."""
+    mission = load_mission("whale-p50-belief")
+    models = course_models(mission, mission.spec.adapter, 0, 0)
+    camera = mission.camera
+    assert camera is not None
+    belief = WhaleBelief(50, seed=13)
+    belief.start((10, 10, 10))
+    belief.pos[:] = (10.0, 14.0, 10.0)
+    belief.vel[:] = (0.0, 0.5, 0.0)
+    vehicle, heading = (10, 8, 10), 0  # 6 cells behind the whale, facing it: move up
+    energy = mission.energy.step_energy(np.arange(7), heading)
+    best = qmdp_action(models, belief, vehicle, heading, camera)
+    b = int(course_index(belief.vel[:1])[0])
+    q = models.Q[b, models.states(vehicle, heading, belief.pos[:1])[0]]
+    assert (
+        best
+        == int(np.argmax(q))
+        == qmdp_action(models, belief, vehicle, heading, camera, energy=energy, slack=0.0)
+    )
+    assert qmdp_action(models, belief, vehicle, heading, camera, energy=energy, slack=1e6) == 6
+    slack = 0.5 * float(np.sort(q)[-1] - np.sort(q)[-2]) + 1e-9
+    near = np.flatnonzero(q >= q.max() - slack)
+    want = int(near[np.argmin(energy[near])])
+    assert qmdp_action(models, belief, vehicle, heading, camera, energy=energy, slack=slack) == want
+
+
 def test_pomcp_listens_before_opening_a_door_in_the_tiger_problem() -> None:
     """Kaelbling, Littman & Cassandra's tiger: listen (-1, hears the tiger's side right with
     p = 0.85), open the door without the tiger (+10) or with it (-100). From the uniform
@@ -109,8 +232,7 @@ def test_pomcp_listens_before_opening_a_door_in_the_tiger_problem() -> None:
         return s, None, (-100.0 if door == s else 10.0), True
 
     rng = np.random.default_rng(0)
-    first = pomcp(tiger, [0, 1] * 50, 3, lambda s: 0, rng, gamma=0.95, simulations=4000,
-                  depth=6)
+    first = pomcp(tiger, [0, 1] * 50, 3, lambda s: 0, rng, gamma=0.95, simulations=4000, depth=6)
     assert first.action == 0
     # after two hearings of 'left' (0): P(tiger left) = 0.85^2 / (0.85^2 + 0.15^2) = 0.97
     left_heavy = [0] * 97 + [1] * 3
@@ -124,9 +246,9 @@ def test_belief_scenarios_follow_the_whale_safely(level: int) -> None:
     assert log.whale is not None and log.whale["tracker"] == "belief"
     assert log.outcome == "completed", log.reason
     assert "hit the whale" not in log.reason
-    assert log.whale["belief"] and log.whale["belief"][0]["step"] == log.whale[
-        "first_perceived_step"
-    ]
+    assert (
+        log.whale["belief"] and log.whale["belief"][0]["step"] == log.whale["first_perceived_step"]
+    )
     assert any("particles" in b for b in log.whale["belief"])
     area = load_mission(f"whale-p{level}-belief").spec.mission.area  # type: ignore[union-attr]
     for r in log.step_records:
@@ -137,10 +259,14 @@ def test_belief_scenarios_follow_the_whale_safely(level: int) -> None:
 def test_the_belief_tracker_keeps_the_whale_longer_than_the_thesis_tracker_at_25() -> None:
     """Over the same seeds, the belief tracker follows the 25 % whale for more steps."""
     seeds = range(6)
-    thesis = [run_mission(load_mission("whale-p25"), seed=s).whale["tracking_steps"]  # type: ignore[index]
-              for s in seeds]
-    belief = [run_mission(load_mission("whale-p25-belief"), seed=s).whale["tracking_steps"]  # type: ignore[index]
-              for s in seeds]
+    thesis = [
+        run_mission(load_mission("whale-p25"), seed=s).whale["tracking_steps"]  # type: ignore[index]
+        for s in seeds
+    ]
+    belief = [
+        run_mission(load_mission("whale-p25-belief"), seed=s).whale["tracking_steps"]  # type: ignore[index]
+        for s in seeds
+    ]
     assert np.mean(belief) > np.mean(thesis) + 10
 
 
@@ -168,6 +294,51 @@ def test_the_whale_env_exposes_the_belief() -> None:
         assert env.observation_space.contains(obs)
         if inner.whale_seen:  # type: ignore[attr-defined]
             W = inner.window  # type: ignore[attr-defined]
-            truth = np.clip(np.asarray(inner.offset, dtype=float), -W, W) / W  # type: ignore[attr-defined]
+            offset = np.asarray(inner.offset, dtype=np.float64)  # type: ignore[attr-defined]
+            truth = np.clip(offset, -W, W) / W
             seen_offsets.append(np.abs(obs[7:10] - truth).max() * W)
     assert seen_offsets and max(seen_offsets) < 1.0  # within a cell of the truth when seen
+
+
+def test_tracker_statistics_count_what_the_logs_say() -> None:
+    """The demo's side-by-side figures, on two hand-made logs: one lost, one not; one with
+    a followTarget step outside the area; energy per step followed pooled over both."""
+    from auvplan.demo import tracker_statistics, tracker_table
+
+    def step(primitive: str, cell: tuple[int, int, int], wh: float) -> dict[str, object]:
+        return {"primitive": primitive, "cell": cell, "energy_wh": wh}
+
+    area = ((0, 0, 0), (9, 9, 9))
+    logs: list[dict[str, Any]] = [
+        {
+            "tracker": "belief",
+            "reason": "followed the whale for 3 steps",
+            "scene": {"area": area},
+            "track_lost_step": None,
+            "tracking_steps": 3,
+            "planning_s": [0.001, 0.002, 0.003],
+            "step_records": [
+                step("waitForTarget()", (5, 5, 5), 9.0),
+                step("followTarget()", (5, 5, 5), 1.0),
+                step("followTarget()", (5, 6, 5), 2.0),
+                step("followTarget()", (5, 7, 5), 3.0),
+            ],
+        },
+        {
+            "tracker": "belief",
+            "reason": "the vehicle hit the whale",
+            "scene": {"area": area},
+            "track_lost_step": 40,
+            "tracking_steps": 1,
+            "planning_s": [0.004],
+            "step_records": [step("followTarget()", (10, 5, 5), 4.0)],
+        },
+    ]
+    s = tracker_statistics("x", logs)
+    assert s["runs"] == 2 and s["tracker"] == "belief"
+    assert s["lost_rate"] == 0.5 and s["mean_tracking_steps"] == 2.0
+    assert s["collisions"] == 1 and s["left_area"] == 1
+    assert s["energy_per_step_followed_wh"] == pytest.approx((1 + 2 + 3 + 4) / 4)
+    assert s["planning_ms_median"] == pytest.approx(2.5)
+    assert s["planning_ms_p95"] == pytest.approx(float(np.percentile([1, 2, 3, 4], 95)))
+    assert "| x | belief | 2 | 50 % |" in tracker_table([s])

@@ -13,13 +13,18 @@ of "run many missions": each run is a :class:`~auvplan.campaign.spec.RunSpec`, e
 :func:`auvplan.campaign.engine.execute` in this process (`jobs` 1) or on a local Ray
 (`jobs` > 1), and mapped to the same row a campaign stores; the whale-over-seeds statistics
 are computed from those rows (:func:`auvplan.campaign.stats.whale_statistics`).
+
+Beside the thesis's whale scenarios the demo runs their belief-tracker twins
+(:data:`BELIEF_SCENARIOS`, `mission.tracker: belief`) over the same number of seeds and
+writes both trackers side by side, level by level, into trackers.md and trackers.json
+(:func:`tracker_statistics`, from the run logs).
 """
 
 from __future__ import annotations
 
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,6 +36,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from auvplan.campaign.spec import RunSpec
 
 __all__ = [
+    "BELIEF_SCENARIOS",
     "EXPECTED",
     "EXPERIMENTS",
     "FIGURES",
@@ -41,6 +47,8 @@ __all__ = [
     "count_runs",
     "report_name",
     "run_demo",
+    "tracker_statistics",
+    "tracker_table",
 ]
 
 
@@ -134,6 +142,8 @@ FIGURES: tuple[tuple[str, tuple[str, ...], tuple[str | None, ...]], ...] = (
 ENERGY_FIGURES: tuple[tuple[str, str], ...] = (("energy_pipeline_current.png", "pipeline-current"),)
 
 WHALE_SCENARIOS: tuple[str, ...] = ("whale-p100", "whale-p75", "whale-p50", "whale-p25")
+#: Each thesis whale scenario's twin tracked on a belief (`mission.tracker: belief`).
+BELIEF_SCENARIOS: dict[str, str] = {name: f"{name}-belief" for name in WHALE_SCENARIOS}
 
 DEFAULT_SEEDS = 20
 
@@ -145,6 +155,7 @@ class DemoResult:
     out: Path
     results: list[Any]  # list[ScenarioResult]
     whale_stats: list[dict[str, Any]] = field(default_factory=list)
+    tracker_stats: list[dict[str, Any]] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
 
     @property
@@ -188,9 +199,22 @@ def _seed_jobs(seeds: int) -> list[tuple[str, int]]:
     return jobs
 
 
+def _belief_jobs(seeds: int) -> list[tuple[str, int]]:
+    """(belief twin, seed) for the trackers' table: the thesis scenario's seeds, base ..
+    base + seeds - 1 (the twin has no main run)."""
+    jobs: list[tuple[str, int]] = []
+    if seeds < 1:
+        return jobs
+    for name, twin in BELIEF_SCENARIOS.items():
+        base = _scenario_seed(name)
+        jobs += [(twin, base + i) for i in range(seeds)]
+    return jobs
+
+
 def count_runs(seeds: int) -> int:
     """How many mission runs `run_demo(seeds=seeds)` makes (for a progress bar)."""
-    return len(EXPERIMENTS) + (len(WHALE_SCENARIOS) * (seeds - 1) if seeds > 1 else 0)
+    thesis = len(WHALE_SCENARIOS) * (seeds - 1) if seeds > 1 else 0
+    return len(EXPERIMENTS) + thesis + (len(BELIEF_SCENARIOS) * seeds if seeds >= 1 else 0)
 
 
 def report_name(key: str) -> str:
@@ -241,7 +265,7 @@ def run_demo(
     ]
     runs += [
         make_run(name, seed, None, "demo", f"{name} seed {seed}")
-        for name, seed in _seed_jobs(seeds)
+        for name, seed in _seed_jobs(seeds) + _belief_jobs(seeds)
     ]
     logs, rows = _run_all(runs, jobs, on_run)
 
@@ -267,8 +291,17 @@ def run_demo(
                 rows[r.label] for r in runs[len(EXPERIMENTS) :] if r.mission == name
             ]
             stats.append(whale_statistics(name, members))
+    trackers: list[dict[str, Any]] = []
+    if seeds >= 1:
+        for name, twin in BELIEF_SCENARIOS.items():
+            thesis_logs = [logs[name]] + [
+                logs[r.label] for r in runs[len(EXPERIMENTS) :] if r.mission == name
+            ]
+            twin_logs = [logs[r.label] for r in runs if r.mission == twin]
+            trackers.append(tracker_statistics(name, [g.to_dict() for g in thesis_logs]))
+            trackers.append(tracker_statistics(twin, [g.to_dict() for g in twin_logs]))
 
-    demo = DemoResult(target, results, stats)
+    demo = DemoResult(target, results, stats, trackers)
     demo.files += _write_figures(target, logs)
     demo.files += _write_reports(target, logs)
     if mcap:
@@ -279,6 +312,8 @@ def run_demo(
             demo.files.append(write_run_mcap(logs[e.key], target / name, mission=e.scenario))
     demo.files.append(write_summary_json(results, target / "summary.json", stats))
     demo.files.append(write_summary_md(results, target / "summary.md", stats))
+    if trackers:
+        demo.files += _write_trackers(target, trackers)
     return demo
 
 
@@ -338,3 +373,167 @@ def _write_reports(out: Path, logs: dict[str, RunLog]) -> list[Path]:
         write_html(logs[e.key], out / report_name(e.key), title=titles.get(e.key))
         for e in EXPERIMENTS
     ]
+
+
+# ---------------------------------------------------------------------- the two trackers
+def _percentile(values: list[float], q: float) -> float | None:
+    import numpy as np
+
+    return float(np.percentile(values, q)) if values else None
+
+
+def tracker_statistics(scenario: str, logs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """One whale scenario's figures over seeds, from run logs (`RunLog.to_dict()`, or a
+    campaign store's logs), for comparing the trackers:
+
+    * `lost_rate`: the share of runs whose track was lost (`track_lost_step` set: the thesis
+      tracker after `track_timeout` unseen steps, the belief tracker when the belief's
+      spread exceeded `spread_limit`), with its Wilson 95 % interval;
+    * `mean_tracking_steps`: steps followed, the mean over all runs;
+    * `collisions`: runs that hit the whale; `left_area`: runs with a followTarget step
+      outside the mission area;
+    * `energy_per_step_followed_wh`: the energy of all followTarget steps over their
+      number, pooled over the runs;
+    * `planning_ms_median`, `planning_ms_p95`: the belief tracker's planning time per step
+      followed (`planning_s`), pooled; None for the thesis tracker, which looks its action
+      up in a policy solved on a course change (those solves are the run's replans).
+    """
+    from auvplan.campaign.stats import wilson
+
+    n = len(logs)
+    lost = sum(1 for g in logs if g.get("track_lost_step") is not None)
+    collisions = sum(1 for g in logs if "hit the whale" in str(g.get("reason") or ""))
+    left = 0
+    energy, follow_steps = 0.0, 0
+    planning: list[float] = []
+    for g in logs:
+        lo, hi = (g.get("scene") or {}).get("area") or ((-(10**9),) * 3, (10**9,) * 3)
+        steps = [r for r in g.get("step_records") or [] if r["primitive"].startswith("followT")]
+        if any(not all(lo[i] <= r["cell"][i] <= hi[i] for i in range(3)) for r in steps):
+            left += 1
+        energy += sum(float(r["energy_wh"]) for r in steps)
+        follow_steps += len(steps)
+        planning += [float(t) * 1e3 for t in g.get("planning_s") or []]
+    ci_lo, ci_hi = wilson(lost, n)
+    median, p95 = _percentile(planning, 50), _percentile(planning, 95)
+    return {
+        "scenario": scenario,
+        "tracker": str(logs[0].get("tracker") or "thesis") if logs else None,
+        "runs": n,
+        "lost_rate": round(lost / n, 4) if n else None,
+        "lost_rate_ci95": None
+        if ci_lo is None or ci_hi is None
+        else [round(ci_lo, 4), round(ci_hi, 4)],
+        "mean_tracking_steps": round(sum(g.get("tracking_steps") or 0 for g in logs) / n, 2)
+        if n
+        else None,
+        "collisions": collisions,
+        "left_area": left,
+        "energy_per_step_followed_wh": round(energy / follow_steps, 4) if follow_steps else None,
+        "planning_ms_median": None if median is None else round(median, 3),
+        "planning_ms_p95": None if p95 is None else round(p95, 3),
+    }
+
+
+_TRACKER_COLUMNS = (
+    ("scenario", "scenario"),
+    ("tracker", "tracker"),
+    ("runs", "runs"),
+    ("lost_rate", "lost"),
+    ("lost_rate_ci95", "lost, 95 % CI"),
+    ("mean_tracking_steps", "steps followed (mean)"),
+    ("collisions", "collisions"),
+    ("left_area", "left the area"),
+    ("energy_per_step_followed_wh", "Wh per step followed"),
+    ("planning_ms_median", "planning ms, median"),
+    ("planning_ms_p95", "planning ms, p95"),
+)
+
+
+def tracker_table(stats: Sequence[Mapping[str, Any]]) -> str:
+    """A Markdown table of :func:`tracker_statistics` rows (rates in %)."""
+
+    def cell(key: str, v: Any) -> str:
+        if v is None:
+            return "-"
+        if key == "lost_rate":
+            return f"{100 * v:.0f} %"
+        if key == "lost_rate_ci95":
+            return f"[{100 * v[0]:.0f}, {100 * v[1]:.0f}] %"
+        return str(v)
+
+    lines = [
+        "| " + " | ".join(t for _, t in _TRACKER_COLUMNS) + " |",
+        "|" + "---|" * len(_TRACKER_COLUMNS),
+    ]
+    lines += [
+        "| " + " | ".join(cell(k, s.get(k)) for k, _ in _TRACKER_COLUMNS) + " |" for s in stats
+    ]
+    return "\n".join(lines)
+
+
+def _write_trackers(out: Path, stats: Sequence[Mapping[str, Any]]) -> list[Path]:
+    """trackers.json and trackers.md: the thesis and belief trackers, level by level."""
+    from auvplan.report import atomic_write_text, json_text
+
+    text = "\n".join(
+        [
+            "# The whale trackers side by side",
+            "",
+            "Each thesis whale scenario (tracker: thesis, the last sightings, lost after "
+            "track_timeout unseen steps) and its belief twin (tracker: belief, a particle "
+            "filter, lost when its spread exceeds spread_limit), over the same seeds.",
+            "",
+            tracker_table(stats),
+            "",
+        ]
+    )
+    md, js = out / "trackers.md", out / "trackers.json"
+    atomic_write_text(md, text)
+    atomic_write_text(js, json_text({"trackers": [dict(s) for s in stats]}, indent=2) + "\n")
+    return [md, js]
+
+
+def store_tracker_statistics(store: str | Path) -> list[dict[str, Any]]:
+    """:func:`tracker_statistics` of each mission of a campaign store (the runs with a
+    stored log; docs/campaigns/whale-belief.yaml), in the order the campaign specs list
+    the missions."""
+    import json
+
+    from auvplan.campaign.store import open_store
+
+    with open_store(store) as st:
+        by_mission: dict[str, list[dict[str, Any]]] = {}
+        for row in st.rows():
+            if row.get("error") is None:
+                log = st.log(row["key"])
+                if log is not None:
+                    by_mission.setdefault(row["mission"], []).append(log)
+        order: list[str] = []
+        for c in st.campaigns():
+            spec = c.get("spec")
+            missions = (json.loads(spec) if isinstance(spec, str) else spec or {}).get("missions")
+            order += [m for m in missions or [] if m not in order]
+    names = sorted(by_mission, key=lambda m: (order.index(m) if m in order else len(order), m))
+    return [tracker_statistics(name, by_mission[name]) for name in names]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """`python -m auvplan.demo trackers STORE`: print the trackers' table of a campaign
+    store (Markdown)."""
+    import sys
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) != 2 or args[0] != "trackers":
+        print("usage: python -m auvplan.demo trackers STORE.sqlite", file=sys.stderr)
+        return 2
+    try:
+        print(tracker_table(store_tracker_statistics(args[1])))
+    except AuvplanError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -18,6 +18,7 @@ from auvplan.following import Decision, WhaleFollower
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Primitive
 from auvplan.vehicle import VehicleState
+from auvplan.world.grid import N_ACTIONS
 from auvplan.world.model import WorldModel
 
 
@@ -64,7 +65,17 @@ class BeliefFollower(WhaleFollower):
                 self.adapter.spec.gamma,
             )
         camera = self.mission.camera
+        area = self.mission.spec.mission.area  # type: ignore[union-attr]
         assert camera is not None
         return qmdp_action(
-            self.models, belief, vehicle.cell, vehicle.heading, camera, self.settings.look_bonus
+            self.models,
+            belief,
+            vehicle.cell,
+            vehicle.heading,
+            camera,
+            self.settings.look_bonus,
+            self.settings.look_horizon,
+            (area.lo, area.hi),
+            self.mission.energy.step_energy(np.arange(N_ACTIONS), vehicle.heading),
+            self.settings.energy_slack,
         )

@@ -9,13 +9,23 @@ speed rounded to the nearer of 0.5 and 1 (still below 0.25 cells per step).
 QMDP (Littman, Cassandra & Kaelbling 1995). With particle weights w_i, relative states
 s_i = (clip(vehicle - round(p_i), -W, W), heading) and course models b(i):
 
-    a* = argmax_a [ sum_i w_i Q_b(i)(s_i, a) + look_bonus * P(detect | a) ],
+    a* = argmax_a [ sum_i w_i Q_b(i)(s_i, a) + look_bonus * P_H(detect | a) ],
 
 QMDP assumes the whale's state is known after one step, so by itself it never plans a look
-for its own sake. The second term, an information bonus, does: P(detect | a) is the belief's
-weight in the camera's view after action a (particles moved one step), times P_d, so the
+for its own sake. The second term, an information bonus, does: P_H(detect | a) is the chance
+that the camera detects the whale at least once in the next H = look_horizon steps when a
+is taken first and the best continuation after it (detection_chance: the particles moved
+straight along their velocity, each look detecting with P_d what is in its view), so the
 vehicle turns and moves to look where the belief says the whale is when it has not been
-seen. `look_bonus` (belief.look_bonus) is in reward units; 0 is plain QMDP.
+seen, and keeps it in view when it has. `look_bonus` (belief.look_bonus) is in reward units;
+0 is plain QMDP.
+
+Energy. A step's reward already charges its energy, but QMDP's values of the cheap actions
+(hover, turn) and the dear ones (forward, backward, up, down) are often within a fraction of
+a step's reward when the whale is in view and well tracked. With `energy_slack` e > 0 the
+vehicle takes the action of least energy among those whose value is within e of the best:
+
+    a* = argmin_{a : value(a) >= max_a' value(a') - e} E(a)   (ties: the larger value).
 
 POMCP (mdp/pomcp.py) searches the histories of the same problem: the vehicle's simple
 actions, the belief's motion model for the whale, the camera's observation model, the whale
@@ -113,28 +123,63 @@ def qmdp_action(
     heading: int,
     camera: Camera,
     look_bonus: float = 0.0,
+    horizon: int = 1,
+    area: tuple[Cell, Cell] | None = None,
+    energy: NDArray[np.float64] | None = None,
+    slack: float = 0.0,
 ) -> int:
-    """a* = argmax_a [sum_i w_i Q_b(i)(s_i, a) + look_bonus * P(detect | a)] (module
-    docstring)."""
+    """a* = argmax_a [sum_i w_i Q_b(i)(s_i, a) + look_bonus * P_H(detect | a)] (module
+    docstring); with `energy` (Wh of each action) and `slack` > 0, the action of least
+    energy among those within `slack` of the best value."""
     s = models.states(vehicle, heading, belief.pos)
     q = models.Q[course_index(belief.vel), s]  # (n, actions)
     value = belief.w @ q
     if look_bonus > 0.0:
-        value = value + look_bonus * detection_chance(belief, vehicle, heading, camera)
-    return int(np.argmax(value))
+        value = value + look_bonus * detection_chance(
+            belief, vehicle, heading, camera, horizon, area
+        )
+    if energy is None or slack <= 0.0:
+        return int(np.argmax(value))
+    near = np.flatnonzero(value >= value.max() - slack)
+    return int(near[np.lexsort((-value[near], energy[near]))[0]])
 
 
 def detection_chance(
-    belief: WhaleBelief, vehicle: Cell, heading: int, camera: Camera
+    belief: WhaleBelief,
+    vehicle: Cell,
+    heading: int,
+    camera: Camera,
+    horizon: int = 1,
+    area: tuple[Cell, Cell] | None = None,
 ) -> NDArray[np.float64]:
-    """P(detect | a) for each simple action a: the weight of the particles, moved one step
-    along their velocity, in the camera's view from the pose a leads to, times P_d."""
-    a = np.arange(N_ACTIONS)
-    delta, new_h = action_effect(a, heading)  # (A, 3), (A,)
-    cells = np.asarray(vehicle) + delta
-    ahead = np.rint(belief.pos + belief.vel).astype(np.int64)
-    view = camera.sees(ahead[None, :, :] - cells[:, None, :], new_h[:, None])  # (A, n)
-    return np.asarray(camera.detection_prob * (view @ belief.w), dtype=np.float64)
+    """P_H(detect | a) for each simple action a: the chance that the camera detects the
+    whale at least once in the next `horizon` steps when a is taken first and the best
+    continuation after it,
+
+        P_H(detect | a) = max over a_2..a_H of  1 - sum_i w_i prod_t (1 - P_d [p_i + t v_i
+                          in view from pose_t]),
+
+    with the particles moved straight along their velocity (no turns within the horizon)
+    and a move that would leave `area` taken as a hover (the executive's guard)."""
+    H = max(1, int(horizon))
+    pos, vel, w = belief.pos, belief.vel, belief.w
+    cells = np.asarray([vehicle], dtype=np.int64)
+    heads = np.asarray([heading], dtype=np.int64)
+    miss = np.ones((1, belief.n))  # per pose sequence and particle: P(no detection so far)
+    lo = None if area is None else np.asarray(area[0])
+    hi = None if area is None else np.asarray(area[1])
+    for t in range(1, H + 1):
+        delta, new_h = action_effect(np.arange(N_ACTIONS)[None, :], heads[:, None])
+        nxt = cells[:, None, :] + delta  # (seqs, A, 3)
+        if lo is not None and hi is not None:
+            inside = np.asarray(((nxt >= lo) & (nxt <= hi)).all(axis=-1))
+            nxt = np.where(inside[..., None], nxt, cells[:, None, :])
+        cells, heads = nxt.reshape(-1, 3), new_h.reshape(-1)
+        whale = np.rint(pos + t * vel).astype(np.int64)  # (n, 3)
+        view = camera.sees(whale[None, :, :] - cells[:, None, :], heads[:, None])
+        miss = np.repeat(miss, N_ACTIONS, axis=0) * (1.0 - camera.detection_prob * view)
+    chance = 1.0 - miss @ w  # (A^H,), first action the slowest index
+    return np.asarray(chance.reshape(N_ACTIONS, -1).max(axis=1), dtype=np.float64)
 
 
 @dataclass(frozen=True)

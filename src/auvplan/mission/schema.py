@@ -244,7 +244,10 @@ class BeliefTrackerSpec(_Strict):
         default=0.03, description="the motion model's chance of a turn per step; in [0, 1]"
     )
     velocity_noise: Real = Field(
-        default=0.03, ge=0.0, le=1.0, description="cells/step per step; in [0, 1]"
+        default=0.005,
+        ge=0.0,
+        le=1.0,
+        description="cells/step per step: the wobble of the velocity between turns; in [0, 1]",
     )
     miss_trust: Probability = Field(
         default=1.0,
@@ -253,12 +256,26 @@ class BeliefTrackerSpec(_Strict):
         "reasons (occlusion, turbidity); in [0, 1]",
     )
     look_bonus: Real = Field(
-        default=2.0,
+        default=4.0,
         ge=0.0,
         le=1e6,
         description="reward units per unit of detection probability: QMDP's information "
         "bonus, the pull to look where the belief says the whale is; 0: plain QMDP; "
         "in [0, 1e6]",
+    )
+    look_horizon: Int = Field(
+        default=2,
+        ge=1,
+        le=4,
+        description="steps; the information bonus is the chance of a detection within this "
+        "many steps (the first action, then the best continuation); in [1, 4]",
+    )
+    energy_slack: Real = Field(
+        default=0.15,
+        ge=0.0,
+        le=1e6,
+        description="reward units: QMDP takes the action of least energy among those whose "
+        "value is within this of the best; 0: the best; in [0, 1e6]",
     )
     planner: Literal["qmdp", "pomcp"] = Field(
         default="qmdp", description="QMDP over the relative whale MDP, or POMCP online"

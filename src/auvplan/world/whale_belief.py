@@ -6,12 +6,24 @@ State of a particle: position p (cells, continuous) and velocity v (cells per st
 Motion model (piecewise-straight swimming with turns; the shape of the whale's path is not
 known to the vehicle). Each step, independently per particle:
 
-    with probability turn_prob:  v <- s * u,  u a new horizontal course, uniform in angle,
-                                 s ~ U(0, max_speed)                          (a turn)
+    with probability turn_prob:  v <- s * u(theta + dtheta),  theta the particle's
+                                 horizontal course, dtheta ~ U(-turn_deg, turn_deg),
+                                 s its speed                               (a turn)
     otherwise:                   v <- v + N(0, velocity_noise^2 I)            (a wobble)
     |v| is clipped to max_speed, then p <- p + v; a particle that would leave the world
     (the grid, known to the vehicle) is put back on its edge and turns along it at the same
     speed, to either side (a whale turns at the edge of its world).
+
+A turn bends the course by at most turn_deg (90 by default: a whale swims on, it does not
+double back), so a turned particle stays ahead of a vehicle that follows the whale from
+behind, where the camera's view still covers it.
+
+First sighting. The particles start around the detected cell c (uniform within it), with
+any horizontal course and a speed ~ U(0, max_speed), and are weighed by the looks that saw
+nothing in the `memory` steps before: a particle with velocity v was at p - k v k steps
+earlier, so its weight is prod_k (1 - miss_trust * P_d [round(p - k v) in view of look k]).
+A whale that has just come into view cannot have been swimming through it unseen, so at
+high P_d its course points into the view. Then the particles are resampled if needed.
 
 Observation model: the camera's (auvplan.world.perception.Camera). A whale in the camera's
 view (range and field of view from the vehicle's cell and heading) is detected with
@@ -24,7 +36,8 @@ a particle at p (cell round(p)):
 so a look that saw nothing lowers the weight of the particles in view: the whale is
 probably not where the camera looked. Weights are multiplied by L and normalised; when the
 effective sample size 1 / sum(w^2) falls below N / 2 the particles are resampled
-(systematic resampling) and jittered by N(0, jitter^2) in position and velocity. If every
+(systematic resampling) and jittered by N(0, jitter^2) in position and
+N(0, jitter_velocity^2) in velocity. If every
 weight vanishes (the whale is nowhere the particles said), the filter restarts around a
 detection, or keeps its particles with uniform weights after a non-detection.
 
@@ -34,6 +47,7 @@ deterministic: the filter draws from its own numpy Generator.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,12 +59,15 @@ from auvplan.world.perception import Camera
 
 @dataclass(frozen=True)
 class WhaleMotionModel:
-    """Parameters of the motion model of the module docstring (cells, steps)."""
+    """Parameters of the motion model of the module docstring (cells, steps, degrees);
+    `memory`: the looks before the first sighting that weigh its particles."""
 
     turn_prob: float = 0.03
     velocity_noise: float = 0.03
     max_speed: float = 1.0
     miss_trust: float = 1.0
+    turn_deg: float = 90.0
+    memory: int = 12
 
 
 class WhaleBelief:
@@ -64,24 +81,39 @@ class WhaleBelief:
         bounds: tuple[float, float, float] | None = None,
         sigma: float = 0.6,
         jitter: float = 0.15,
+        jitter_velocity: float = 0.01,
     ) -> None:
         self.n = int(n_particles)
         self.rng = np.random.default_rng(seed)
         self.motion = motion or WhaleMotionModel()
         self.hi = None if bounds is None else np.asarray(bounds, dtype=float) - 1.0
-        self.sigma, self.jitter = sigma, jitter
+        self.sigma, self.jitter, self.jitter_velocity = sigma, jitter, jitter_velocity
         self.pos = np.zeros((self.n, 3))
         self.vel = np.zeros((self.n, 3))
         self.w = np.full(self.n, 1.0 / self.n)
         self.started = False
+        self.looks: deque[tuple[Camera, Cell, int]] = deque(maxlen=max(0, self.motion.memory))
 
     # ------------------------------------------------------------------ filter steps
     def start(self, cell: Cell) -> None:
-        """Particles around a first sighting, with any horizontal course and speed."""
+        """Particles around a first sighting, with any horizontal course and speed, weighed
+        by the looks that saw nothing in the steps before it (module docstring)."""
         self.pos = np.asarray(cell, dtype=float) + self.rng.uniform(-0.5, 0.5, (self.n, 3))
         self.vel = self._courses(self.n)
         self.w = np.full(self.n, 1.0 / self.n)
         self.started = True
+        like = np.ones(self.n)
+        for k, (camera, look_cell, heading) in enumerate(reversed(self.looks), start=1):
+            past = np.rint(self.pos - k * self.vel).astype(np.int64)
+            like *= 1.0 - self.motion.miss_trust * camera.detection_prob * camera.in_view_many(
+                look_cell, heading, past
+            )
+        self.looks.clear()
+        total = float(like.sum())
+        if total > 1e-300:
+            self.w = like / total
+            if 1.0 / float((self.w**2).sum()) < self.n / 2:
+                self._resample()
 
     def _courses(self, k: int) -> NDArray[np.float64]:
         angle = self.rng.uniform(0.0, 2 * np.pi, k)
@@ -96,7 +128,9 @@ class WhaleBelief:
         turn = self.rng.random(self.n) < m.turn_prob
         speed = np.linalg.norm(self.vel, axis=1)
         self.vel = self.vel + self.rng.normal(0.0, m.velocity_noise, (self.n, 3))
-        angle = self.rng.uniform(0.0, 2 * np.pi, int(turn.sum()))
+        course = np.arctan2(self.vel[turn, 1], self.vel[turn, 0])
+        half = np.radians(m.turn_deg)
+        angle = course + self.rng.uniform(-half, half, int(turn.sum()))
         self.vel[turn] = np.stack(
             [speed[turn] * np.cos(angle), speed[turn] * np.sin(angle), np.zeros(len(angle))], 1
         )
@@ -128,6 +162,8 @@ class WhaleBelief:
             self.start(detected)
             return
         if not self.started:
+            if self.looks.maxlen:
+                self.looks.append((camera, cell, heading))
             return
         view = camera.in_view_many(cell, heading, np.rint(self.pos).astype(np.int64))
         pd = camera.detection_prob
@@ -153,7 +189,7 @@ class WhaleBelief:
         positions = (self.rng.random() + np.arange(self.n)) / self.n
         idx = np.minimum(np.searchsorted(np.cumsum(self.w), positions), self.n - 1)
         self.pos = self.pos[idx] + self.rng.normal(0.0, self.jitter, (self.n, 3))
-        self.vel = self.vel[idx] + self.rng.normal(0.0, self.jitter / 2, (self.n, 3))
+        self.vel = self.vel[idx] + self.rng.normal(0.0, self.jitter_velocity, (self.n, 3))
         self.w = np.full(self.n, 1.0 / self.n)
 
     # ------------------------------------------------------------------ summaries
