@@ -1158,7 +1158,7 @@ def _summary_table(log: RunLog, title: str | None) -> str:
         ("energy_used_wh", "Energy used", f"{row['energy_used_wh']:.3f} Wh"),
         ("battery", "Battery", f"{log.battery_start_wh:.1f} Wh at the start, {left:.1f} Wh left"),
         ("replans", "Replans", _fmt(row["replans"])),
-        ("adapter_calls", "Adapter calls", f"{row['adapter_calls']} (the initial plan included)"),
+        ("adapter_calls", "Adapter calls", f"{row['adapter_calls']} (the initial one included)"),
         ("planning_ms_total", "Planning time, total", f"{row['planning_ms_total']:.1f} ms"),
         ("planning_ms_max", "Planning time, longest call", f"{row['planning_ms_max']:.1f} ms"),
         ("algorithm", "Algorithm", _fmt(algorithms)),
@@ -1235,8 +1235,9 @@ def _replans_table(log: RunLog) -> str:
             f"<td class=num>{r.iterations}</td><td class=nowrap>{plan}</td></tr>"
         )
     note = (
-        '<p class="note">The initial plan is the first adapter call; replans are numbered '
-        "as in the 3D view and the timeline.</p>"
+        '<p class="note">The first adapter call (the initial plan, or a whale\'s first '
+        "follow policy) is not a replan; replans are numbered as in the 3D view and the "
+        "timeline.</p>"
     )
     return (
         f'{note}<table class="grid" id="replans-table">{head}<tbody>{"".join(rows)}</tbody></table>'

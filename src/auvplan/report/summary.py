@@ -200,8 +200,8 @@ def summary_markdown(
         f"auvplan {doc['auvplan_version']}. {doc['matched']} of {doc['checked']} runs match "
         "the outcome the thesis (chapter 5) leads one to expect.",
         "",
-        "Replans count the mission adapter's calls after the initial plan; planning times "
-        "cover every adapter call, the initial plan included.",
+        "Replans count the mission adapter's calls after the initial one (the initial plan, "
+        "or a whale's first follow policy); planning times cover every adapter call.",
         "",
         _md_table(rows, _MD_COLUMNS),
         "",
