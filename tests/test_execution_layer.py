@@ -99,6 +99,22 @@ def test_an_operator_plan_is_built_through_the_registry() -> None:
     ]
 
 
+def test_a_parameter_the_primitive_does_not_take_is_named() -> None:
+    base = load_mission("pipeline-nominal").spec.model_dump(mode="json")
+    base["plan"] = [
+        {"primitive": "goto", "x": 5, "y": 5, "z": 3},
+        {"primitive": "alarm", "steps": 3},
+        {"primitive": "trackPipeline", "to_index": 2, "sensor": "imaging_sonar"},
+    ]
+    with pytest.raises(AuvplanError) as info:
+        parse_mission(base, "m.yaml")
+    lines = str(info.value).splitlines()
+    assert lines == [
+        "m.yaml: plan[0].z: goto takes no parameter 'z' (it takes x, y)",
+        "m.yaml: plan[1].steps: alarm takes no parameter 'steps' (it takes no parameters)",
+    ]
+
+
 def _names_compared(path: Path) -> list[str]:
     """String constants that name a primitive or a mission kind, compared in `path`."""
     names = set(PRIMITIVES) | set(TASKS)

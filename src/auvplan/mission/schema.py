@@ -943,6 +943,9 @@ def _key_points(m: MissionFile) -> list[tuple[str, Point]]:
     return []
 
 
+_PRIMITIVE_PARAMS = tuple(n for n in PrimitiveSpec.model_fields if n not in ("primitive", "sensor"))
+
+
 def _check_primitive(
     prim: PrimitiveSpec, where: str, m: MissionFile, cells: int, problems: list[str]
 ) -> None:
@@ -951,6 +954,13 @@ def _check_primitive(
     for name in kind.required:
         if getattr(prim, name) is None:
             problems.append(f"{where}: {prim.primitive} needs the parameter '{name}'")
+    takes = [n for n in kind.param_names() if n in _PRIMITIVE_PARAMS]
+    for name in _PRIMITIVE_PARAMS:
+        if getattr(prim, name) is not None and name not in takes:
+            problems.append(
+                f"{where}.{name}: {prim.primitive} takes no parameter '{name}' "
+                f"(it takes {', '.join(takes) or 'no parameters'})"
+            )
     for axis, name in enumerate("xyz"):
         v = getattr(prim, name)
         if v is not None and not 0 <= v < size[axis]:
