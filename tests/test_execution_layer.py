@@ -171,8 +171,8 @@ def test_a_new_primitive_runs_without_a_change_to_the_executive() -> None:
             break
         assert decision.action is not None
         actions.append((decision.primitive, decision.action))
-        done = stepper.move(vehicle, decision.action, step, rng)
-        ex.monitor(decision, done.origin, vehicle, model, done.move.pushed, done.move.blocked)
+        done = stepper.move(vehicle, decision.action, step, rng, decision.expected)
+        ex.monitor(decision, done, vehicle, model)
     turns = [a for p, a in actions if p == "spin(turns=3)"]
     assert turns == [int(SimpleAction.TURN_RIGHT)] * 3
     assert vehicle.cell[2] == 0, "then the vehicle surfaced"

@@ -600,6 +600,7 @@ def test_the_json_schema_has_the_top_level_properties() -> None:
     schema = MissionFile.model_json_schema()
     assert set(schema["properties"]) == {
         "name",
+        "dynamics",
         "description",
         "seed",
         "max_steps",

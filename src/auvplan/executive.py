@@ -19,6 +19,7 @@ in their classes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 from auvplan.adapter.adapter import MissionAdapter
 from auvplan.adapter.record import ReplanRecord
@@ -40,7 +41,34 @@ from auvplan.vehicle import Mode, VehicleState
 from auvplan.world.grid import HEADING_NAMES, Cell, action_effect
 from auvplan.world.model import WorldModel
 
-__all__ = ["Decision", "Executive", "Failure", "MissionStatus"]
+__all__ = ["Decision", "Executive", "Failure", "MissionStatus", "StepOutcomeLike"]
+
+
+class _MoveLike(Protocol):
+    @property
+    def pushed(self) -> Cell | None: ...
+    @property
+    def blocked(self) -> bool: ...
+
+
+class StepOutcomeLike(Protocol):
+    """What the status monitor reads of a step (sim/stepper.py StepOutcome): the cell it
+    started from, the move (the drift felt, a contact), how much of a push the drift is,
+    and the stepper's judgement whether the plan's expectation was reached."""
+
+    @property
+    def origin(self) -> Cell: ...
+    @property
+    def move(self) -> _MoveLike: ...
+    @property
+    def reached(self) -> bool: ...
+    @property
+    def push_strength(self) -> float: ...
+    @property
+    def note(self) -> str: ...
+    @property
+    def blocked_cell(self) -> Cell | None: ...
+
 
 MAX_REPLANS_PER_STEP = 3
 MAX_DECISION_PASSES = 64
@@ -268,26 +296,30 @@ class Executive:
     def monitor(
         self,
         decision: Decision,
-        origin: Cell,
+        outcome: StepOutcomeLike,
         vehicle: VehicleState,
         model: WorldModel,
-        pushed: Cell | None,
-        contact: bool = False,
     ) -> None:
-        """The status monitor: compare the outcome with the plan's expectation, update the
-        world model with the drift felt, an obstacle touched (`contact`: the move was refused
-        by something solid, the cell it aimed at is blocked) and the mission progress, and
-        flag what needs a replan."""
-        model.feel_current(origin, vehicle.cell, pushed)
-        if contact and decision.action is not None:
-            model.add_blocked({nominal_cell(origin, vehicle.heading, decision.action)})
+        """The status monitor: read the step's outcome (did it reach the plan's
+        expectation? the stepper judges: sim/stepper.py), update the world model with the
+        drift felt, an obstacle touched (`contact`: the move was refused by something solid,
+        the cell it aimed at is blocked) and the mission progress, and flag what needs a
+        replan."""
+        origin = outcome.origin
+        pushed = outcome.move.pushed
+        contact = outcome.move.blocked
+        model.feel_current(origin, vehicle.cell, pushed, outcome.push_strength)
+        if contact and outcome.blocked_cell is not None:
+            model.add_blocked({outcome.blocked_cell})
         prim = self.current
         self.task.progress(vehicle, prim)
         if self.emergency:
             return
         exp = decision.expected
-        if exp is not None and (exp.cell != vehicle.cell or exp.heading != vehicle.heading):
+        if exp is not None and not outcome.reached:
             cause = self._deviation_cause(exp, decision, origin, vehicle, pushed)
+            if outcome.note:
+                cause += f" ({outcome.note})"
             if self.replan_enabled:
                 self.pending = Failure(cause)
             elif prim is not None:

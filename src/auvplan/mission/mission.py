@@ -21,6 +21,7 @@ from auvplan.mission.schema import (
     load_mission_file,
 )
 from auvplan.vehicle import DEFAULT_CAPABILITIES, EnergyModel, VehicleState
+from auvplan.world.frames import MapFrame
 from auvplan.world.grid import Cell, Grid, heading_index
 from auvplan.world.model import WorldModel
 from auvplan.world.objects import DIRECTIONS, Current, Obstacle, Pipeline, Whale
@@ -50,6 +51,20 @@ class Mission:
     @property
     def grid(self) -> Grid:
         return Grid(*self.spec.world.size)
+
+    @property
+    def frame(self) -> MapFrame:
+        """The map: the grid's cells of side ``world.cell_size_m`` on the local frame."""
+        return MapFrame(self.spec.world.cell_size_m, self.spec.world.size)
+
+    def with_dynamics(self, dynamics: str | None) -> Mission:
+        """The same mission run with `dynamics` ("grid" or "continuous"; None: as the file
+        says), e.g. for ``auvplan run --dynamics``."""
+        if dynamics is None or dynamics == self.spec.dynamics:
+            return self
+        if dynamics not in ("grid", "continuous"):
+            raise MissionError(f"dynamics: must be grid or continuous (got {dynamics!r})")
+        return Mission(self.spec.model_copy(update={"dynamics": dynamics}), self.source)
 
     @property
     def energy(self) -> EnergyModel:

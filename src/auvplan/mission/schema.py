@@ -12,14 +12,18 @@ value is cut short and the list of problems capped. The reference is docs/missio
 
 from __future__ import annotations
 
+import importlib
 import itertools
+import math
 import reprlib
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import yaml
 from pydantic import (
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Field,
     Strict,
@@ -31,6 +35,11 @@ from pydantic import (
 
 from auvplan.errors import AuvplanError
 from auvplan.mission.primitives.registry import PRIMITIVES
+
+if TYPE_CHECKING:
+    from auvplan.control.spec import ControllersSpec
+    from auvplan.dynamics.params import DynamicsSpec
+    from auvplan.ocean.spec import OceanSpec
 
 # ------------------------------------------------------------------ limits
 MAX_FILE_BYTES = 1 << 20  # 1 MiB: a mission file is a few kB of YAML
@@ -66,6 +75,48 @@ class MissionError(AuvplanError):
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+def _lazy_spec(module: str, name: str) -> Callable[[Any], Any]:
+    """A validator of a nested spec defined in another package (auvplan.dynamics,
+    auvplan.control, auvplan.ocean), imported only when a mission file gives the key, so
+    that importing the schema stays light (`auvplan schema` answers at once). The nested
+    model's own errors become one message naming each sub-field and its value."""
+
+    def validate(value: Any) -> Any:
+        if value is None:
+            return None
+        cls = getattr(importlib.import_module(module), name)
+        if isinstance(value, cls):
+            return value
+        try:
+            return cls.model_validate(value)
+        except ValidationError as exc:
+            parts = []
+            for e in exc.errors(include_url=False)[:SHOW_PROBLEMS]:
+                loc = _path(tuple(e["loc"]))
+                value_of = e.get("input")
+                shown = "" if isinstance(value_of, dict) else f" (got {_show(value_of)})"
+                parts.append(f"{loc}: {_message(e)}{shown}")
+            raise ValueError("; ".join(parts)) from None
+
+    return validate
+
+
+if TYPE_CHECKING:
+    DynamicsField = DynamicsSpec | None
+    ControllersField = ControllersSpec | None
+    OceanField = OceanSpec | None
+else:  # validated by the packages' own pydantic models, imported on first use
+    DynamicsField = Annotated[
+        Any, BeforeValidator(_lazy_spec("auvplan.dynamics.params", "DynamicsSpec"))
+    ]
+    ControllersField = Annotated[
+        Any, BeforeValidator(_lazy_spec("auvplan.control.spec", "ControllersSpec"))
+    ]
+    OceanField = Annotated[Any, BeforeValidator(_lazy_spec("auvplan.ocean.spec", "OceanSpec"))]
+
+CellSize = Annotated[float, Strict(), Field(gt=0.0, le=1000.0)]
 
 
 _REWARD_RANGE = "; in [-1e6, 1e6]"
@@ -110,6 +161,22 @@ class World(_Strict):
         description=f"charted obstacles, known; at most {MAX_ITEMS:,}, and all obstacles "
         f"together block at most {MAX_OBSTACLE_CELLS:,} cells",
     )
+    cell_size_m: CellSize = Field(
+        default=5.0,
+        description="m, the side of a map cell: the planner's resolution (cell c is centred "
+        "at c * cell_size_m); the default is the cruise speed 0.5 m/s times the 10 s step; "
+        "in (0, 1000]",
+    )
+    units: Literal["cells", "m"] = Field(
+        default="cells",
+        description="the units of the file's points: cells, or m (metres, each point mapped "
+        "to the map cell that contains it; world.size stays in cells)",
+    )
+    ocean: OceanField = Field(
+        default=None,
+        description="continuous mode: further current fields (box, uniform, gridded file; "
+        "shear and tide), added to the currents (docs/ocean.md); null: none",
+    )
 
 
 class CameraSpec(_Strict):
@@ -148,6 +215,16 @@ class VehicleSpec(_Strict):
         default_factory=list,
         max_length=100,
         description="further named capabilities; at most 100 names of 1 to 100 characters",
+    )
+    dynamics: DynamicsField = Field(
+        default=None,
+        description="continuous mode: the 4-DOF model's parameters (DynamicsSpec, "
+        "docs/dynamics.md); null: the documented LUMA-sized defaults",
+    )
+    controllers: ControllersField = Field(
+        default=None,
+        description="continuous mode: the controllers' gains (ControllersSpec, "
+        "docs/dynamics.md); null: the tuned defaults",
     )
 
 
@@ -327,6 +404,13 @@ class WhaleMission(_Strict):
 class CurrentSpec(Box):
     direction: Direction
     strength: Probability = Field(description="push probability per step; in [0, 1]")
+    speed_mps: Real | None = Field(
+        default=None,
+        ge=0.0,
+        le=10.0,
+        description="continuous mode: the flow's speed in m/s (default strength * "
+        "cell_size_m / step_seconds); grid mode ignores it; in [0, 10]",
+    )
     name: str = Field(
         default="current", max_length=200, description="a label; at most 200 characters"
     )
@@ -452,6 +536,11 @@ class AdapterSpec(_Strict):
 class MissionFile(_Strict):
     name: str = Field(min_length=1, max_length=200, description="1 to 200 characters")
     description: str = Field(default="", max_length=10_000, description="at most 10,000 characters")
+    dynamics: Literal["grid", "continuous"] = Field(
+        default="grid",
+        description="grid: the thesis's cell-by-cell world; continuous: a 4-DOF vehicle in "
+        "metres and seconds, the grid as the planner's map (docs/missions.md)",
+    )
     seed: Int = Field(default=0, ge=0, le=2**32 - 1, description="an int in [0, 2**32 - 1]")
     max_steps: Steps = Field(
         default=600, description="the run stops after this many steps" + _STEPS_RANGE
@@ -584,14 +673,99 @@ def require_mapping(data: Any, source: str, what: str, error: type[AuvplanError]
 
 
 def parse_mission(data: Any, source: str = "mission") -> MissionFile:
-    """Validate a mission given as plain data (a dict from YAML)."""
+    """Validate a mission given as plain data (a dict from YAML). With ``world.units: m``
+    every point is first mapped from metres to the map cell containing it
+    (:func:`metres_to_cells`)."""
     require_mapping(data, source, "mission file", MissionError)
+    data = metres_to_cells(data)
     try:
         mission = MissionFile.model_validate(data)
     except ValidationError as err:
         raise MissionError(_format_validation(err, source)) from None
     _check_geometry(mission, source)
     return mission
+
+
+def _cell_of_metres(value: Any, size: float) -> Any:
+    """A coordinate in metres as the index of the map cell containing it,
+    floor(value / size + 1/2) (world/frames.py's rule: cell c covers [(c - 1/2) s, (c + 1/2) s));
+    anything but a finite number is left for the schema to refuse."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        return value
+    return math.floor(value / size + 0.5)
+
+
+def _point_of_metres(value: Any, size: float) -> Any:
+    if isinstance(value, list | tuple):
+        return [_cell_of_metres(v, size) for v in value]
+    return value
+
+
+def _box_of_metres(box: Any, size: float) -> Any:
+    if not isinstance(box, dict):
+        return box
+    out = dict(box)
+    for key in ("lo", "hi"):
+        if key in out:
+            out[key] = _point_of_metres(out[key], size)
+    return out
+
+
+def metres_to_cells(data: Any) -> Any:
+    """The file's data with every point in cells, for ``world.units: m`` (a copy; other
+    files are returned as they are). The points mapped: world.start, world.obstacles'
+    lo/hi, mission.pipeline, mission.whale.path, mission.area, currents' lo/hi, the events'
+    on_enter, current and obstacle boxes, and the plan's x, y, z. world.size, the sensors'
+    ranges and the whale's speed stay in cells; world.ocean takes metres itself."""
+    world = data.get("world") if isinstance(data, dict) else None
+    if not isinstance(world, dict) or world.get("units") != "m":
+        return data
+    size = world.get("cell_size_m", 5.0)
+    if isinstance(size, bool) or not isinstance(size, int | float) or not 0 < size <= 1000:
+        return data  # the schema names the bad cell size
+    out = dict(data)
+    w = dict(world)
+    if "start" in w:
+        w["start"] = _point_of_metres(w["start"], size)
+    if isinstance(w.get("obstacles"), list):
+        w["obstacles"] = [_box_of_metres(b, size) for b in w["obstacles"]]
+    out["world"] = w
+    mission = out.get("mission")
+    if isinstance(mission, dict):
+        m = dict(mission)
+        if isinstance(m.get("pipeline"), list):
+            m["pipeline"] = [_point_of_metres(p, size) for p in m["pipeline"]]
+        if isinstance(m.get("whale"), dict) and isinstance(m["whale"].get("path"), list):
+            m["whale"] = {
+                **m["whale"],
+                "path": [_point_of_metres(p, size) for p in m["whale"]["path"]],
+            }
+        if "area" in m:
+            m["area"] = _box_of_metres(m["area"], size)
+        out["mission"] = m
+    if isinstance(out.get("currents"), list):
+        out["currents"] = [_box_of_metres(c, size) for c in out["currents"]]
+    if isinstance(out.get("events"), list):
+        events = []
+        for ev in out["events"]:
+            if isinstance(ev, dict):
+                ev = dict(ev)
+                for key in ("on_enter", "current", "obstacle"):
+                    if key in ev:
+                        ev[key] = _box_of_metres(ev[key], size)
+            events.append(ev)
+        out["events"] = events
+    if isinstance(out.get("plan"), list):
+        plan = []
+        for prim in out["plan"]:
+            if isinstance(prim, dict):
+                prim = {
+                    k: (_cell_of_metres(v, size) if k in ("x", "y", "z") else v)
+                    for k, v in prim.items()
+                }
+            plan.append(prim)
+        out["plan"] = plan
+    return out
 
 
 # --------------------------------------------------------------------- reading YAML

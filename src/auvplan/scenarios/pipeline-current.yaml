@@ -26,3 +26,4 @@ currents:
     hi: [14, 8, 29]
     direction: -x
     strength: 1.0
+    speed_mps: 1.2  # continuous mode: faster than the vehicle's top surge (~1.0 m/s); grid mode ignores it

@@ -86,6 +86,12 @@ class RunLog:
     `adapter_calls` lists every call of the mission adapter in order, each with its `kind`:
     "initial" for the call that made the first plan (pipeline: the initial plan; whale: the
     first follow policy), "replan" for every later one. `replans` are the latter only.
+
+    `dynamics` is "grid" or "continuous". A continuous run also has `duration_s` (the
+    simulated time, s) and `samples`, the trajectory in metres: one object a second
+    {t, x, y, z, yaw, u, v, w, r} (s, m, rad, m/s, rad/s; the local frame, world/frames.py).
+    Its JSON writes `samples` as "trajectory" and the cells as "cell_trajectory"; a grid
+    log's JSON is as it always was (no dynamics, duration_s or cell_trajectory keys).
     """
 
     scenario: str
@@ -108,6 +114,9 @@ class RunLog:
     pipeline: dict[str, Any] | None = None
     max_steps: int = 0
     surfaced: bool = False
+    dynamics: str = "grid"
+    duration_s: float = 0.0
+    samples: list[dict[str, float]] = field(default_factory=list)
 
     @property
     def replans(self) -> list[ReplanRecord]:
@@ -162,6 +171,11 @@ class RunLog:
             "max_steps": self.max_steps,
             "surfaced": self.surfaced,
         }
+        if self.dynamics == "continuous":
+            out["dynamics"] = "continuous"
+            out["duration_s"] = round(self.duration_s, 6)
+            out["cell_trajectory"] = out["trajectory"]
+            out["trajectory"] = [dict(p) for p in self.samples]
         if self.whale is not None:
             out.update(self.whale)
         if self.pipeline is not None:
@@ -180,6 +194,13 @@ class RunLog:
         unit = data.get("energy_unit", "Wh")
         if unit != "Wh":
             raise AuvplanError(f"run log: field 'energy_unit': expected 'Wh' (got {unit!r})")
+        dynamics = data.get("dynamics", "grid")
+        if dynamics not in ("grid", "continuous"):
+            raise AuvplanError(
+                f"run log: field 'dynamics': expected grid or continuous (got {dynamics!r:.60})"
+            )
+        continuous = dynamics == "continuous"
+        cells_key = "cell_trajectory" if continuous else "trajectory"
         return cls(
             scenario=_field(data, "scenario", str),
             mission_type=_field(data, "mission_type", str),
@@ -190,7 +211,7 @@ class RunLog:
             steps=_field(data, "steps", int),
             energy_used_wh=_field(data, "energy_used", float),
             battery_start_wh=_field(data, "battery_start", float),
-            trajectory=_field(data, "trajectory", lambda v: [_cell(c) for c in v]),
+            trajectory=_field(data, cells_key, lambda v: [_cell(c) for c in v]),
             step_records=_field(data, "step_records", lambda v: [_step_record(r) for r in v]),
             adapter_calls=_adapter_calls(data),
             events=_field(data, "events", lambda v: [_record(EventRecord, e) for e in v]),
@@ -201,6 +222,9 @@ class RunLog:
             pipeline=_field(data, "pipeline", lambda v: v, default=None),
             max_steps=_field(data, "max_steps", int),
             surfaced=_field(data, "surfaced", bool),
+            dynamics=dynamics,
+            duration_s=_field(data, "duration_s", float) if continuous else 0.0,
+            samples=_field(data, "trajectory", _samples) if continuous else [],
         )
 
 
@@ -208,7 +232,7 @@ _RUNLOG_KEYS = frozenset(
     (
         "scenario mission_type seed replanner outcome reason steps energy_used energy_unit "
         "battery_start adapter_calls replans trajectory events plan final_plan step_records scene "
-        "max_steps surfaced pipeline"
+        "max_steps surfaced pipeline dynamics duration_s cell_trajectory"
     ).split()
 )
 _MISSING = object()
@@ -254,6 +278,21 @@ def _adapter_calls(data: Mapping[str, Any]) -> list[ReplanRecord]:
             "run log: field 'replans': must be the adapter_calls of kind replan, in order"
         )
     return calls
+
+
+SAMPLE_KEYS = ("t", "x", "y", "z", "yaw", "u", "v", "w", "r")
+
+
+def _samples(value: Any) -> list[dict[str, float]]:
+    """A continuous log's trajectory: objects with exactly SAMPLE_KEYS, numbers."""
+    out = []
+    for p in value:
+        if not isinstance(p, Mapping) or set(p) != set(SAMPLE_KEYS):
+            raise AuvplanError(f"expected a sample with keys {list(SAMPLE_KEYS)} (got {p!r:.60})")
+        if not all(_is(p[k], float) for k in SAMPLE_KEYS):
+            raise AuvplanError(f"sample values must be numbers (got {p!r:.60})")
+        out.append({k: p[k] for k in SAMPLE_KEYS})
+    return out
 
 
 def _is(value: Any, kind: type) -> bool:

@@ -2,8 +2,10 @@
 
 Each step: fire the events due; sensors perceive the truth and update the world model; the
 executive selects an action (capability check included); the world stepper applies it on
-the truth (the move, any current's push, the energy: sim/stepper.py, the same function the
-Gymnasium environments step with); the status monitor compares the outcome with the plan.
+the truth (the move, any current's push, the energy: sim/stepper.py's WorldStepper, the
+same function the Gymnasium environments step with, or, with ``dynamics: continuous``,
+sim/continuous.py's ContinuousStepper, picked by ``make_stepper`` from the mission); the
+status monitor reads the stepper's judgement of the outcome against the plan.
 The run ends when the plan is exhausted, the vehicle surfaces after an emergency, the
 battery dies, or `max_steps` is reached. Everything is written to a :class:`RunLog`.
 
@@ -22,7 +24,7 @@ from auvplan.executive import Decision, Executive
 from auvplan.mission.events import current_fields
 from auvplan.mission.mission import Mission, current_from_spec
 from auvplan.sim.log import EventRecord, RunLog, SceneInfo, StepRecord
-from auvplan.sim.stepper import WorldStepper
+from auvplan.sim.stepper import Stepper, make_stepper
 from auvplan.vehicle import Mode, VehicleState
 from auvplan.world.grid import ACTION_NAMES
 from auvplan.world.model import WorldModel
@@ -43,7 +45,7 @@ class Simulation:
         self.seed = mission.spec.seed if seed is None else seed
         self.replan = mission.spec.adapter.replan if replan is None else replan
         self.rng = np.random.default_rng(self.seed)
-        self.stepper = WorldStepper.for_mission(mission)
+        self.stepper: Stepper = make_stepper(mission)
         self.truth: WorldTruth = self.stepper.truth
         self.model: WorldModel = mission.new_world_model()
         self.vehicle: VehicleState = mission.new_vehicle()
@@ -58,6 +60,7 @@ class Simulation:
             battery_start_wh=self.vehicle.battery_wh,
             trajectory=[self.vehicle.cell],
             scene=self._scene(),
+            dynamics=mission.spec.dynamics,
         )
 
     # ------------------------------------------------------------------ main loop
@@ -102,13 +105,12 @@ class Simulation:
     def _act(self, decision: Decision, step: int) -> None:
         v = self.vehicle
         assert decision.action is not None
-        done = self.stepper.move(v, decision.action, step, self.rng)
+        done = self.stepper.move(v, decision.action, step, self.rng, decision.expected)
         outcome = done.move
         self.log.energy_used_wh += done.energy_wh
+        self.log.duration_s += done.duration_s
         self.log.trajectory.append(v.cell)
-        self.executive.monitor(
-            decision, done.origin, v, self.model, outcome.pushed, outcome.blocked
-        )
+        self.executive.monitor(decision, done, v, self.model)
         self.log.step_records.append(
             StepRecord(
                 step=step,
@@ -147,7 +149,7 @@ class Simulation:
         whale = self.truth.whale_cell(step)
         if camera is None or whale is None or not v.has("camera"):
             return
-        detected = camera.perceive(v.cell, v.heading, whale, self.rng)
+        detected = self.stepper.sees_target(camera, v, whale, self.rng)
         if detected:
             if not self._target_seen:
                 self._target_seen = True
@@ -174,6 +176,7 @@ class Simulation:
         log, ex, v = self.log, self.executive, self.vehicle
         log.steps = step
         log.max_steps = self.mission.spec.max_steps
+        log.samples = list(self.stepper.samples)
         log.surfaced = v.cell[2] == 0
         log.adapter_calls = list(ex.adapter_calls)
         log.plan = log.plan or ex.plan.describe()
@@ -259,9 +262,12 @@ def run_mission(
     replan: bool | None = None,
     seed: int | None = None,
     learning_progress: ProgressFactory | None = None,
+    dynamics: str | None = None,
 ) -> RunLog:
     """Run one mission to its end and return the log. `learning_progress` makes a progress
-    callback for each learning run of the adapter (a progress bar, say)."""
+    callback for each learning run of the adapter (a progress bar, say); `dynamics`
+    ("grid" or "continuous") overrides the mission file's."""
+    mission = mission.with_dynamics(dynamics)
     sim = Simulation(mission, replan=replan, seed=seed, learning_progress=learning_progress)
     log = sim.run()
     log.scene = sim.final_scene()

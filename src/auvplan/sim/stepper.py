@@ -12,29 +12,55 @@ A step is, in this order (docs/architecture.md, "One simulation step"):
 
 The simulator (sim/runner.py) and the environments (gym/) call these two and nothing else
 to change the truth or the vehicle's pose and battery, so a mission means the same thing
-wherever it runs. A continuous vehicle replaces this stepper, not its callers.
+wherever it runs. A continuous vehicle replaces this stepper, not its callers: the
+:class:`Stepper` protocol is what both offer, and :func:`make_stepper` picks one by the
+mission's ``dynamics`` from ``STEPPERS`` (grid: this module's :class:`WorldStepper`;
+continuous: sim/continuous.py's ``ContinuousStepper``).
+
+The step's outcome (:class:`StepOutcome`) carries the status monitor's judgement,
+``reached``: did the step reach the state the plan expected? On the grid that is the
+cell and the heading the plan expected, exactly; in metres the stepper judges it by the
+manoeuvre's cross-track error and along-track progress (sim/continuous.py). The executive
+reads the judgement and has one rule for both.
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from auvplan.mission.events import EventEffect, apply_event, due_events
 from auvplan.mission.mission import Mission
+from auvplan.mission.primitives import PlannedStep
 from auvplan.vehicle import EnergyModel, VehicleState
-from auvplan.world.grid import Cell
+from auvplan.world.grid import Cell, action_effect
+from auvplan.world.perception import Camera
 from auvplan.world.truth import MoveOutcome, WorldTruth
 
 
 @dataclass(frozen=True)
 class StepOutcome:
-    """What one step did: where the vehicle came from, the true move and its energy."""
+    """What one step did: where the vehicle came from, the true move and its energy.
+
+    `duration_s`: the simulated time the step took; `reached`: whether the step reached
+    what the plan expected (module docstring); `cross_track_m`, `along_track_m`: the
+    manoeuvre's errors in metres (0 on the grid); `push_strength`: how much of a push the
+    felt drift `move.pushed` is, in [0, 1] (the grid's push is a whole one; in metres the
+    speed felt, sim/continuous.py); `note`: the judgement's figures, for the log."""
 
     origin: Cell
     move: MoveOutcome
     energy_wh: float
+    duration_s: float = 0.0
+    reached: bool = True
+    cross_track_m: float = 0.0
+    along_track_m: float = 0.0
+    push_strength: float = 1.0
+    note: str = ""
+    blocked_cell: Cell | None = None
 
 
 @dataclass(frozen=True)
@@ -46,6 +72,55 @@ class FiredEvent:
     effect: EventEffect
 
 
+class Stepper(Protocol):
+    """What the simulator asks of a world stepper (grid or continuous)."""
+
+    mission: Mission
+    truth: WorldTruth
+
+    def fire_events(self, step: int, vehicle: VehicleState) -> list[FiredEvent]: ...
+
+    def move(
+        self,
+        vehicle: VehicleState,
+        action: int,
+        step: int,
+        rng: np.random.Generator,
+        expected: PlannedStep | None = None,
+    ) -> StepOutcome: ...
+
+    def sees_target(
+        self, camera: Camera, vehicle: VehicleState, target: Cell | None, rng: np.random.Generator
+    ) -> bool: ...
+
+    @property
+    def duration_s(self) -> float: ...
+
+    @property
+    def samples(self) -> list[dict[str, float]]: ...
+
+
+#: The steppers by the mission file's ``dynamics``: "module:class", imported on first use.
+STEPPERS: dict[str, str] = {
+    "grid": "auvplan.sim.stepper:WorldStepper",
+    "continuous": "auvplan.sim.continuous:ContinuousStepper",
+}
+
+
+def make_stepper(mission: Mission) -> Stepper:
+    """A fresh stepper of the mission's ``dynamics`` (``STEPPERS``)."""
+    module, name = STEPPERS[mission.spec.dynamics].split(":")
+    cls = getattr(importlib.import_module(module), name)
+    stepper: Stepper = cls.for_mission(mission)
+    return stepper
+
+
+def nominal_cell(cell: Cell, heading: int, action: int) -> Cell:
+    """The cell `action` aims at from `cell` facing `heading` (still water)."""
+    delta, _ = action_effect(action, heading)
+    return (cell[0] + int(delta[0]), cell[1] + int(delta[1]), cell[2] + int(delta[2]))
+
+
 @dataclass
 class WorldStepper:
     """Advances one run's true world and vehicle; fresh for every run (`for_mission`)."""
@@ -54,6 +129,8 @@ class WorldStepper:
     truth: WorldTruth
     energy: EnergyModel
     fired: set[int] = field(default_factory=set)
+    steps: int = 0
+    samples: list[dict[str, float]] = field(default_factory=list)  # none on the grid
 
     @classmethod
     def for_mission(cls, mission: Mission) -> WorldStepper:
@@ -69,10 +146,27 @@ class WorldStepper:
             out.append(FiredEvent(i, events[i].kind, apply_event(events[i], self.truth, vehicle)))
         return out
 
+    @property
+    def duration_s(self) -> float:
+        """Simulated time so far: steps · step_seconds."""
+        return self.steps * self.energy.step_seconds
+
+    def sees_target(
+        self, camera: Camera, vehicle: VehicleState, target: Cell | None, rng: np.random.Generator
+    ) -> bool:
+        """One look of the camera at the target from the vehicle's cell and heading."""
+        return camera.perceive(vehicle.cell, vehicle.heading, target, rng)
+
     def move(
-        self, vehicle: VehicleState, action: int, step: int, rng: np.random.Generator
+        self,
+        vehicle: VehicleState,
+        action: int,
+        step: int,
+        rng: np.random.Generator,
+        expected: PlannedStep | None = None,
     ) -> StepOutcome:
-        """Apply `action` on the truth, move the vehicle and pay the step's energy."""
+        """Apply `action` on the truth, move the vehicle and pay the step's energy; the
+        plan's expectation is reached when the cell and heading are the expected ones."""
         origin = vehicle.cell
         cur = self.truth.current_at(origin)
         outcome = self.truth.move(origin, vehicle.heading, action, step, rng)
@@ -86,4 +180,13 @@ class WorldStepper:
         )
         vehicle.cell, vehicle.heading = outcome.cell, outcome.heading
         vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy)
-        return StepOutcome(origin, outcome, energy)
+        self.steps += 1
+        reached = expected is None or (
+            expected.cell == outcome.cell and expected.heading == outcome.heading
+        )
+        aimed = None
+        if outcome.blocked:
+            aimed = nominal_cell(origin, vehicle.heading, action)
+        return StepOutcome(
+            origin, outcome, energy, self.energy.step_seconds, reached, blocked_cell=aimed
+        )

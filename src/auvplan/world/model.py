@@ -36,11 +36,14 @@ class BelievedCurrent:
     Strength of a cell: pushes / steps measured in that cell (the maximum-likelihood value of
     the push probability); a believed cell not yet visited is assumed as strong as the
     strongest cell measured (the cautious guess: a current is a coherent body of water).
+    A push felt counts its amount: 1 for the grid's whole-cell push, the fraction
+    min(1, speed · Δt / s) for a current measured in metres (sim/continuous.py), so the
+    strength is the mean drift per step in cells either way.
     """
 
     direction: Cell
     cells: set[Cell] = field(default_factory=set)
-    pushes: dict[Cell, int] = field(default_factory=dict)
+    pushes: dict[Cell, float] = field(default_factory=dict)
     visits: dict[Cell, int] = field(default_factory=dict)
 
     @property
@@ -51,10 +54,10 @@ class BelievedCurrent:
         n = self.visits.get(cell, 0)
         return self.pushes.get(cell, 0) / n if n else self.strength
 
-    def record(self, cell: Cell, pushed: bool) -> None:
+    def record(self, cell: Cell, pushed: bool, amount: float = 1.0) -> None:
         self.visits[cell] = self.visits.get(cell, 0) + 1
         if pushed:
-            self.pushes[cell] = self.pushes.get(cell, 0) + 1
+            self.pushes[cell] = self.pushes.get(cell, 0) + amount
 
     def field(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """The believed cells, sorted (m, 3), and each one's strength, at least
@@ -130,24 +133,28 @@ class WorldModel:
             self.version += 1
         return bool(new)
 
-    def feel_current(self, origin: Cell, cell: Cell, pushed: Cell | None) -> bool:
+    def feel_current(
+        self, origin: Cell, cell: Cell, pushed: Cell | None, amount: float = 1.0
+    ) -> bool:
         """Update the current belief after a step from `origin` that ended in `cell`.
 
         `pushed` is the drift the status monitor measured, or None when the vehicle arrived
-        where it meant to. The push acted on the step started in `origin` (the current at
-        the cell the vehicle left, as in the simulator), so the counts go to `origin`; a new
+        where it meant to; `amount` in (0, 1] how much of a push per step it is (the grid: 1;
+        in metres the speed felt · Δt / s, BelievedCurrent). The push acted on the step
+        started in `origin` (the current at the cell the vehicle left, as in the
+        simulator), so the counts go to `origin`; a new
         push also marks the cells within `current_spread` of it as believed current.
         Returns True when the believed region grew.
         """
         for cur in self.currents:
             if origin in cur.cells:
-                cur.record(origin, pushed == cur.direction)
+                cur.record(origin, pushed == cur.direction, amount)
         if pushed is None:
             return False
         known = next((c for c in self.currents if c.direction == pushed), None)
         if known is None:
             known = BelievedCurrent(pushed)
-            known.record(origin, True)
+            known.record(origin, True, amount)
             self.currents.append(known)
         cur = known
         r = self.current_spread

@@ -1,0 +1,407 @@
+"""One step of the continuous world: the planned simple action flown as a manoeuvre in
+metres and seconds by the controllers, on a 4-DOF vehicle in a current field.
+
+The same interface as the grid's :class:`~auvplan.sim.stepper.WorldStepper` (the
+:class:`~auvplan.sim.stepper.Stepper` protocol): the simulator and the executive do not
+know which one runs. The mission adapter still plans on the grid, which is now the map of
+its world model (cells of side s = ``world.cell_size_m``, cell c centred at c·s:
+world/frames.py); the truth is continuous.
+
+The truth
+---------
+* the vehicle: a :class:`~auvplan.dynamics.VehicleModel` (``vehicle.dynamics``), started at
+  the centre of the start cell, facing the start heading's yaw, at rest;
+* the ocean: every box current of the file (and every one a ``current_appears`` event
+  adds) as a :class:`~auvplan.ocean.BoxCurrent` with edges smoothed over one cell
+  (:func:`~auvplan.ocean.box_current`: speed ``speed_mps``, else strength · s / Δt), plus
+  ``world.ocean``'s fields, superposed;
+* obstacles: the truth's blocked cells (each cell the cube of side s around its centre),
+  the map's edges, and the whale's cell, as in the grid world.
+
+One step (``move``)
+-------------------
+The planned simple action runs for Δt = ``vehicle.energy.step_seconds`` (10 s) at the
+controllers' period T (``vehicle.controllers.control_period_s``, 0.1 s: 10 Hz); each
+period the autopilot reads the vehicle's navigation state and the model integrates T with
+the thrust commands and the local current held. The manoeuvre of each action, towards the
+target point p* (the centre of the cell the plan expects, ``expected``, else of the
+nominal next cell) and the target yaw ψ* (the expected heading's, else the heading's):
+
+* forward: LOS goto (control/los.py) from where the vehicle is to p* (horizontal), the
+  depth loop at p*'s depth; once within the LOS acceptance radius, station keeping on p*
+  with ψ*;
+* backward, up, down, turn, hover: station keeping on p* (x, y), the depth loop on p*'s
+  depth and the heading loop on ψ* (a turn holds its position; up and down hold x, y;
+  backward moves astern with the heading held).
+
+A manoeuvre that reaches its target early holds station there for the rest of the step,
+so every step lasts Δt of simulated time and the run log's ``duration_s`` is steps · Δt.
+
+Contact. Before a period's new state is accepted, the cell containing the new position is
+checked: a position in a blocked cell, off the map or in the whale's cell is refused; the
+vehicle is put back where it was, at rest (its thrusters' energy for the period is still
+paid), and the step reports ``blocked`` (the executive marks the cell aimed at as blocked,
+as in the grid world). So no state of the trajectory lies inside an obstacle.
+
+After the step the vehicle's cell is the map cell containing its position, its heading
+the compass heading nearest its yaw (``heading_of_yaw``), and the battery pays the
+electrical energy the model integrated over the step, E = ∫P dt (never below 0).
+
+What the status monitor gets (``StepOutcome``)
+---------------------------------------------
+Along the segment from the step's start point p0 to p*: the along-track progress a and the
+cross-track error e of the end point. The plan's expectation is reached when
+
+    |e| <= CROSS_TRACK_TOLERANCE · s,  a >= |p* - p0| - STALL_TOLERANCE · s,
+    |wrap(ψ - ψ*)| <= HEADING_TOLERANCE_RAD,
+
+i.e. the vehicle ended within half a cell of the line, its progress did not stall more
+than half a cell short of the target, and it faces the planned heading; otherwise the
+step is a deviation.
+
+The current felt. The vehicle's navigation (auvplan.sensors.Navigation, seeded) fixes the
+position at the end of each step; its through-water velocity over the step is what its
+dynamics model predicts (here the truth's velocity relative to the water, as a DVL's water
+track would measure it). The current observer (world/current_observer.py) takes each fix
+with the mean through-water velocity, and its raw sample of the step, the current c (m/s)
+over the step, is fused into the per-cell :class:`BelievedCurrentField` at the step's
+midpoint and turned into the world model's grid belief (the one the adapter plans with):
+along the dominant axis a of c,
+
+    strength = min(1, |c_a| · Δt / s),   pushed = sign(c_a) · e_a,
+
+the grid's push probability whose mean drift, strength · s / Δt, is the speed felt
+(ocean.strength_to_speed's rule inverted); below FELT_STRENGTH (0.2: 0.1 m/s at the
+defaults, above the observer's noise) the water counts as still. The sample is credited
+to the cell the step started from, as the grid credits a push.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from auvplan.control.autopilot import Autopilot
+from auvplan.control.los import LosGuidance
+from auvplan.control.spec import ControllersSpec
+from auvplan.dynamics import DynamicsSpec, Nav, VehicleModel, wrap_angle
+from auvplan.mission.events import apply_event, due_events
+from auvplan.mission.mission import Mission
+from auvplan.mission.primitives import PlannedStep
+from auvplan.mission.schema import CurrentAppears, CurrentSpec
+from auvplan.ocean import BoxCurrent, FieldSum, box_current
+from auvplan.sensors import Navigation
+from auvplan.sim.stepper import FiredEvent, StepOutcome
+from auvplan.vehicle import EnergyModel, VehicleState
+from auvplan.world.current_observer import BelievedCurrentField, CurrentObserver
+from auvplan.world.frames import MapFrame, heading_of_yaw, yaw_of_heading
+from auvplan.world.grid import Cell, SimpleAction, action_effect
+from auvplan.world.perception import Camera
+from auvplan.world.truth import MoveOutcome, WorldTruth
+
+__all__ = [
+    "CROSS_TRACK_TOLERANCE",
+    "FELT_STRENGTH",
+    "HEADING_TOLERANCE_RAD",
+    "STALL_TOLERANCE",
+    "ContinuousStepper",
+    "felt_push",
+]
+
+CROSS_TRACK_TOLERANCE = 0.5  # cells: |e| beyond half a cell is a deviation
+STALL_TOLERANCE = 0.5  # cells: ending more than half a cell short of the target is a stall
+HEADING_TOLERANCE_RAD = math.pi / 4  # the nearest compass heading is the planned one
+FELT_STRENGTH = 0.2  # below this grid strength (0.1 m/s at 5 m / 10 s) the water is still
+SAMPLE_EVERY_S = 1.0  # the run log's trajectory: one sample a second
+
+
+def felt_push(
+    current_mps: tuple[float, float, float], cell_size_m: float, step_seconds: float
+) -> tuple[Cell | None, float]:
+    """The grid belief of a current felt over a step (module docstring): (pushed, strength)
+    with strength = min(1, |c_a| · Δt / s) along the dominant axis a and pushed the unit
+    vector sign(c_a) e_a; (None, 0) below FELT_STRENGTH."""
+    a = max(range(3), key=lambda i: abs(current_mps[i]))
+    strength = min(1.0, abs(current_mps[a]) * step_seconds / cell_size_m)
+    if strength < FELT_STRENGTH:
+        return None, 0.0
+    d = [0, 0, 0]
+    d[a] = 1 if current_mps[a] > 0 else -1
+    return (d[0], d[1], d[2]), strength
+
+
+def current_field(spec: CurrentSpec, frame: MapFrame, step_seconds: float) -> BoxCurrent:
+    """A mission file's box current in the continuous ocean (module docstring)."""
+    return box_current(
+        spec.lo,
+        spec.hi,
+        spec.direction,
+        cell_size_m=frame.cell_size_m,
+        step_seconds=step_seconds,
+        strength=None if spec.speed_mps is not None else spec.strength,
+        speed_mps=spec.speed_mps,
+    )
+
+
+@dataclass
+class ContinuousStepper:
+    """Advances one run's continuous truth and vehicle (module docstring); fresh for every
+    run (`for_mission`). `samples` is the trajectory, one object a second (t, x, y, z, yaw,
+    u, v, w, r), with the start's."""
+
+    mission: Mission
+    truth: WorldTruth
+    energy: EnergyModel
+    frame: MapFrame
+    model: VehicleModel
+    autopilot: Autopilot
+    ocean: FieldSum
+    navigation: Navigation
+    observer: CurrentObserver
+    believed: BelievedCurrentField
+    fired: set[int] = field(default_factory=set)
+    samples: list[dict[str, float]] = field(default_factory=list)
+    energy_trace_j: list[float] = field(default_factory=list)
+
+    @classmethod
+    def for_mission(cls, mission: Mission) -> ContinuousStepper:
+        spec = mission.spec
+        frame = mission.frame
+        dyn = spec.vehicle.dynamics or DynamicsSpec()
+        ctl = spec.vehicle.controllers or ControllersSpec()
+        start = frame.cell_centre(spec.world.start)
+        pose = (*start.tolist(), yaw_of_heading(mission.new_vehicle().heading))
+        model = VehicleModel(dyn, pose)
+        energy = mission.energy
+        fields: list[Any] = [current_field(c, frame, energy.step_seconds) for c in spec.currents]
+        if spec.world.ocean is not None:
+            base = str(mission.source).rsplit("/", 1)[0] if "/" in str(mission.source) else "."
+            fields.extend(
+                spec.world.ocean.build(
+                    frame.cell_size_m, energy.step_seconds, spec.world.units, base, "world.ocean"
+                ).fields
+            )
+        nav = Navigation(rng=spec.seed + 7919)
+        stepper = cls(
+            mission,
+            mission.new_truth(),
+            energy,
+            frame,
+            model,
+            Autopilot(dyn, ctl),
+            FieldSum(tuple(fields)),
+            nav,
+            CurrentObserver(sigma_position_m=0.05, sigma_model_mps=0.01),
+            BelievedCurrentField(frame),
+        )
+        p = model.nav()
+        stepper._fix(p, 0.0, (0.0, 0.0, 0.0))
+        stepper._sample(p)
+        return stepper
+
+    # ------------------------------------------------------------------ events
+    def fire_events(self, step: int, vehicle: VehicleState) -> list[FiredEvent]:
+        """Fire the events due at `step` (WorldStepper's rule); a current that appears
+        also flows in the ocean from now on."""
+        events = self.mission.spec.events
+        out = []
+        for i in due_events(events, self.fired, step, vehicle.cell):
+            self.fired.add(i)
+            ev = events[i]
+            out.append(FiredEvent(i, ev.kind, apply_event(ev, self.truth, vehicle)))
+            if isinstance(ev, CurrentAppears):
+                cur = current_field(ev.current, self.frame, self.energy.step_seconds)
+                self.ocean = FieldSum((*self.ocean.fields, cur))
+        return out
+
+    # ------------------------------------------------------------------ sensing
+    def sees_target(
+        self,
+        camera: Camera,
+        vehicle: VehicleState,
+        target: Cell | None,
+        rng: np.random.Generator,
+    ) -> bool:
+        """One look of the camera at the target (the whale at its cell's centre, metres)
+        from the vehicle's pose: ``Camera.metric(cell_size_m)`` (the same view cone)."""
+        if target is None:
+            return False
+        nav = self.model.nav()
+        return camera.metric(self.frame.cell_size_m).perceive(
+            (nav.x, nav.y, nav.z), nav.psi, self.frame.cell_centre(target), rng
+        )
+
+    @property
+    def duration_s(self) -> float:
+        return self.model.time_s
+
+    # ------------------------------------------------------------------ the step
+    def move(
+        self,
+        vehicle: VehicleState,
+        action: int,
+        step: int,
+        rng: np.random.Generator,
+        expected: PlannedStep | None = None,
+    ) -> StepOutcome:
+        """Fly `action` as its manoeuvre for one step (module docstring)."""
+        origin = vehicle.cell
+        delta, new_h = action_effect(action, vehicle.heading)
+        nominal = (origin[0] + int(delta[0]), origin[1] + int(delta[1]), origin[2] + int(delta[2]))
+        target_cell = expected.cell if expected is not None else nominal
+        target_heading = expected.heading if expected is not None else int(new_h)
+        s = self.frame.cell_size_m
+        tx, ty, tz = (float(c) * s for c in target_cell)
+        yaw_t = yaw_of_heading(target_heading)
+        law = self._law(action, tx, ty, tz, yaw_t)
+
+        m, ap = self.model, self.autopilot
+        period = ap.period_s
+        n = round(self.energy.step_seconds / period)
+        every = max(1, round(SAMPLE_EVERY_S / period))
+        start = m.nav()
+        e0 = m.energy_wh
+        t0 = m.time_s
+        through = [0.0, 0.0, 0.0]
+        blocked = False
+        blocked_cell: Cell | None = None
+        cell = origin
+        for k in range(n):
+            nav = m.nav()
+            cmd = law(nav)
+            vc = self.ocean.velocity_at(nav.x, nav.y, nav.z, m.time_s)
+            c, sn = math.cos(nav.psi), math.sin(nav.psi)
+            through[0] += (nav.u * c - nav.v * sn - vc[0]) * period
+            through[1] += (nav.u * sn + nav.v * c - vc[1]) * period
+            through[2] += (nav.w - vc[2]) * period
+            saved = m.state()
+            m.step(cmd, vc, period)
+            y = m.y
+            nxt = self.frame.containing_cell(y[0:3])
+            new_cell = (int(nxt[0]), int(nxt[1]), int(nxt[2]))
+            if new_cell != cell:
+                if self.truth.free(new_cell, step):
+                    cell = new_cell
+                else:  # refused: back where it was, at rest; the energy is spent
+                    energy = float(y[-1])
+                    saved[4:8] = 0.0
+                    saved[-1] = energy
+                    m.set_state(saved)
+                    grid = self.truth.grid
+                    if grid.contains(new_cell) and new_cell in self.truth.blocked:
+                        blocked, blocked_cell = True, new_cell  # contact with an obstacle
+            if (k + 1) % every == 0:
+                self._sample(m.nav())
+        end = m.nav()
+        duration = m.time_s - t0
+        energy_wh = max(0.0, m.energy_wh - e0)
+        self.energy_trace_j.append(m.energy_j)
+        vehicle.cell = cell
+        vehicle.heading = int(heading_of_yaw(end.psi))
+        vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy_wh)
+
+        felt = self._fix(end, m.time_s, tuple(v / duration for v in through))
+        pushed, strength = felt_push(felt, s, self.energy.step_seconds)
+        along, cross, planned = _track(start, (tx, ty, tz), end)
+        yaw_err = abs(wrap_angle(end.psi - yaw_t))
+        reached = (
+            abs(cross) <= CROSS_TRACK_TOLERANCE * s
+            and along >= planned - STALL_TOLERANCE * s
+            and yaw_err <= HEADING_TOLERANCE_RAD
+            and not blocked
+        )
+        current = self.truth.current_at(origin)
+        outcome = MoveOutcome(cell, vehicle.heading, pushed, blocked, current)
+        note = (
+            f"cross-track {cross:+.2f} m, along-track {along:.2f} of {planned:.2f} m, "
+            f"yaw error {math.degrees(yaw_err):.0f} deg"
+        )
+        return StepOutcome(
+            origin,
+            outcome,
+            energy_wh,
+            duration_s=duration,
+            reached=reached,
+            cross_track_m=cross,
+            along_track_m=along,
+            push_strength=strength,
+            note=note,
+            blocked_cell=blocked_cell,
+        )
+
+    def _law(
+        self, action: int, tx: float, ty: float, tz: float, yaw_t: float
+    ) -> Callable[[Nav], Any]:
+        """The control law of the action's manoeuvre (module docstring)."""
+        ap = self.autopilot
+        if action == SimpleAction.FORWARD:
+            nav0 = self.model.nav()
+            los_spec = ap.spec.los
+            if math.hypot(tx - nav0.x, ty - nav0.y) > los_spec.acceptance_radius_m:
+                guidance = LosGuidance.goto((nav0.x, nav0.y), (tx, ty), los_spec)
+                arrived = [False]
+
+                def forward(nav: Nav) -> Any:
+                    if not arrived[0]:
+                        thrust, st = ap.follow(nav, guidance, depth_m=tz)
+                        if not st.finished:
+                            return thrust
+                        arrived[0] = True
+                    return ap.hover(nav, tx, ty, tz, yaw_t)
+
+                return forward
+
+        def hold(nav: Nav) -> Any:
+            return ap.hover(nav, tx, ty, tz, yaw_t)
+
+        return hold
+
+    # ------------------------------------------------------------------ records
+    def _fix(
+        self, nav: Nav, t: float, through_water: tuple[float, ...]
+    ) -> tuple[float, float, float]:
+        """A navigation fix into the current observer and the per-cell belief; the step's
+        raw current sample (m/s), zero for the first fix."""
+        fix = self.navigation.measure((nav.x, nav.y, nav.z), nav.psi, t)
+        est = self.observer.update(fix.position, through_water, t)
+        if est.sample is None:
+            return (0.0, 0.0, 0.0)
+        self.believed.add_estimate(est)
+        return est.sample
+
+    def _sample(self, nav: Nav) -> None:
+        t = self.model.time_s
+        self.samples.append(
+            {
+                "t": round(t, 3),
+                "x": round(nav.x, 4),
+                "y": round(nav.y, 4),
+                "z": round(nav.z, 4),
+                "yaw": round(nav.psi, 5),
+                "u": round(nav.u, 4),
+                "v": round(nav.v, 4),
+                "w": round(nav.w, 4),
+                "r": round(nav.r, 5),
+            }
+        )
+
+
+def _track(start: Nav, target: tuple[float, float, float], end: Nav) -> tuple[float, float, float]:
+    """(along-track progress, cross-track error, planned length) of the end point on the
+    segment from the start point to the target, in metres (3D; on a zero-length segment
+    the progress is 0 and the error the distance from the start)."""
+    p0 = np.array([start.x, start.y, start.z])
+    p1 = np.asarray(target, dtype=np.float64)
+    p = np.array([end.x, end.y, end.z])
+    seg = p1 - p0
+    length = float(np.linalg.norm(seg))
+    if length < 1e-9:
+        return 0.0, float(np.linalg.norm(p - p0)), 0.0
+    u = seg / length
+    along = float((p - p0) @ u)
+    cross = float(np.linalg.norm((p - p0) - along * u))
+    return along, cross, length
