@@ -17,6 +17,7 @@ import json
 import re
 import sys
 from collections.abc import Iterator, Sequence
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -120,6 +121,13 @@ Rosbag1Option = Annotated[
 ]
 
 
+class Dynamics(StrEnum):
+    """`auvplan run --dynamics`: the mission file's `dynamics`, overridden."""
+
+    grid = "grid"
+    continuous = "continuous"
+
+
 @app.command()
 def run(
     mission: Annotated[
@@ -136,6 +144,14 @@ def run(
     seed: Annotated[
         int | None,
         typer.Option("--seed", min=0, help="Random seed (default: the mission file's seed)."),
+    ] = None,
+    dynamics: Annotated[
+        Dynamics | None,
+        typer.Option(
+            "--dynamics",
+            help="grid (the thesis's cells) or continuous (a 4-DOF vehicle in metres); "
+            "default: the mission file's `dynamics`.",
+        ),
     ] = None,
     out: Annotated[
         Path | None,
@@ -208,7 +224,13 @@ def run(
                     _live_notice(f"serving the run on {server.url} (Foxglove: Open connection)")
             with _run_progress(spec, quiet=quiet, json_output=json_output) as learning:
                 replan = False if no_replan else None
-                log = run_mission(spec, replan=replan, seed=seed, learning_progress=learning)
+                log = run_mission(
+                    spec,
+                    replan=replan,
+                    seed=seed,
+                    learning_progress=learning,
+                    dynamics=None if dynamics is None else dynamics.value,
+                )
             data = log.to_dict()
             written: list[Path] = []
             if out is not None:
