@@ -15,6 +15,16 @@ side in one process, after a tiny warm-up run that loads the numba kernels:
 Columns: seconds (median of the repeats), the ratio to symmetric Gauss-Seidel VI, the
 states touched (Q rows evaluated) and their share of S, and V(start) against VI's.
 
+The second table is the adapter's own model: the pipeline MDP with headings
+(adapter/pipeline.py) on an n^3 world, one leg near the seabed with every cell in its
+phase's box (no planning margin: 4 n^3 states), the vehicle at a start in the tracking
+phase, the goal its absorbing `done` state. LRTDP and ILAO* start from the admissible
+heuristic of adapter/heuristic.py; full value iteration (symmetric Gauss-Seidel from the
+lower bound: the fastest full solver here, 9 sweeps at 100^3) solves every state. Two
+starts: at the leg's first cell, heading away from it (a turn, then the leg), and far from
+it (40 % of the world away, out of the camera's view). Build time is not counted (the
+same for every solver).
+
 Run: ``python -m benchmarks.goal_directed`` (``--quick`` for 40^3 only).
 """
 
@@ -100,13 +110,73 @@ def compare(n: int, slip: float, repeats: int = 3, heavy_repeats: int = 1) -> li
     return rows
 
 
+def pipeline_world(n: int) -> tuple[Any, Any, dict[str, int]]:
+    """The pipeline MDP with headings on n^3 (module docstring), its heuristic and starts."""
+    from auvplan.adapter.heuristic import pipeline_heuristic
+    from auvplan.adapter.pipeline import PipelineModelCache, PipelineRewardSpec, SensorLevels
+    from auvplan.vehicle import EnergyModel
+    from auvplan.world.grid import Grid
+    from auvplan.world.model import WorldModel
+    from auvplan.world.objects import Pipeline
+
+    grid = Grid(n, n, n)
+    first = (n // 10, n // 2, n - 3)
+    pipe = Pipeline((first, (n - 1 - n // 10, n // 2, n - 3)))
+    model = WorldModel(grid, pipeline=pipe)
+    camera = SensorLevels("camera", (1.0, 0.5, 0.25), -2.0)
+    rewards = PipelineRewardSpec(10.0, 100.0, 0.03)
+    energy = EnergyModel()
+    cache = PipelineModelCache(grid, pipe, rewards, energy, 0.98, None)
+    pm = cache.mdp(model, camera, 1, first)
+    h = pipeline_heuristic(pm, rewards, energy, 1)
+    far = (n // 10, n // 2 - (2 * n) // 5, n - 3 - n // 5)
+    starts = {
+        "on the leg, heading W": pm.encode(1, first, 2),
+        "far, heading E": pm.encode(1, far, 0),
+    }
+    return pm, h, starts
+
+
+def compare_pipeline(n: int, repeats: int = 3) -> list[Row]:
+    pm, h, starts = pipeline_world(n)
+    mdp = pm.mdp
+    S = mdp.n_states
+    vi_s, vi = _time(lambda: value_iteration(mdp, EPSILON, variant="symmetric-gauss-seidel",
+                                              V0="lower-bound"), repeats)
+    rows: list[Row] = []
+    for where, s0 in starts.items():
+        runs: list[tuple[str, float, Any]] = [
+            ("value_iteration[symmetric-gauss-seidel]", vi_s, vi),
+        ]
+        for name, fn in (("lrtdp", lrtdp), ("lao_star", lao_star)):
+            sec, res = _time(lambda fn=fn, s0=s0: fn(mdp, s0, h, EPSILON), repeats)
+            runs.append((name, sec, res))
+        for name, sec, res in runs:
+            touched = getattr(res, "states_touched", S)
+            rows.append({
+                "world": f"pipeline {n}^3 with headings",
+                "start": where,
+                "planner": name,
+                "states": S,
+                "seconds": round(sec, 4),
+                "x faster than VI": round(vi_s / sec, 1),
+                "states touched": touched,
+                "touched share": round(touched / S, 6),
+                "V(start)": round(float(res.V[s0]), 5),
+                "|dV(start)|": float(f"{abs(float(res.V[s0]) - float(vi.V[s0])):.2e}"),
+                "converged": bool(res.converged),
+            })
+    return rows
+
+
 def run_goal_directed(cfg: Config) -> list[Row]:
-    """Quick: 40^3 deterministic and with slip; full: 100^3 deterministic (a million
-    states) and 50^3 with slip 0.1."""
+    """Quick: 40^3 deterministic and with slip, the pipeline MDP at 40^3; full: 100^3
+    deterministic (a million states), 50^3 with slip 0.1, the pipeline MDP with headings at
+    100^3 (4 million states)."""
     _warm_up()
     if cfg.quick:
-        return compare(40, 0.0) + compare(40, 0.1)
-    return compare(100, 0.0) + compare(50, 0.1)
+        return compare(40, 0.0) + compare(40, 0.1) + compare_pipeline(40)
+    return compare(100, 0.0) + compare(50, 0.1) + compare_pipeline(100)
 
 
 register_suite("goal_directed", run_goal_directed,
@@ -115,7 +185,11 @@ register_suite("goal_directed", run_goal_directed,
 
 
 def main(argv: list[str]) -> None:
-    rows = run_goal_directed(Config(quick="--quick" in argv))
+    if "--pipeline" in argv:
+        _warm_up()
+        rows = compare_pipeline(40 if "--quick" in argv else 100)
+    else:
+        rows = run_goal_directed(Config(quick="--quick" in argv))
     keys = list(rows[0])
     print(" | ".join(keys))
     for r in rows:

@@ -15,6 +15,10 @@ Suites (``--only`` takes a comma-separated list of names):
   learn-small Q-learning: auvplan vs pure Python vs mushroom-rl, 10^3 grid
   jit         first-call (cache load / compile) vs second-call times
   replan, scale   (the mission adapter's suites: see "plug-in suites" below)
+  goal_directed   LRTDP / ILAO* / topological VI vs full VI; the pipeline MDP at 100^3
+                  (not in the default run: --only goal_directed)
+  large_worlds    whole missions on 120^3 .. 500 x 500 x 100 round a counter-flow larger
+                  than any margin: adapter, fixed box, whole grid (--only large_worlds)
 
 Every suite is a function ``fn(cfg) -> list[dict]`` registered with
 :func:`benchmarks.common.register_suite`; the rows' keys are the table's columns.
@@ -58,7 +62,14 @@ register_suite("jit", run_jit, "First call (JIT compile or cache load) vs steady
 # list[Row]`` (rows are flat dicts; keys are columns; cfg.quick selects the short form).
 # They are imported here when present, so ``--only replan`` / ``--only scale`` work without
 # any change to this file; a suite that must not run by default registers default=False.
-PLUGIN_MODULES = ("benchmarks.replan", "benchmarks.scale", "benchmarks.dynamics")
+PLUGIN_MODULES = (
+    "benchmarks.replan",
+    "benchmarks.scale",
+    "benchmarks.dynamics",
+    "benchmarks.goal_directed",
+    "benchmarks.large_worlds",
+    "benchmarks.continuous",
+)
 
 
 def _load_plugins() -> None:

@@ -32,7 +32,7 @@ from auvplan.adapter.pipeline import (
     SensorLevels,
 )
 from auvplan.adapter.record import ReplanRecord
-from auvplan.adapter.search import search_path
+from auvplan.adapter.search import reaches, search_path
 from auvplan.adapter.whale import WhalePolicies, WhalePolicy, WhaleRewardSpec
 from auvplan.mdp import (
     TabularMDP,
@@ -107,8 +107,9 @@ def solve(
         return Solution(g.policy, g.V, g.iterations, g.stopped_by == TIME_LIMIT)
     if alg in ("value_iteration", "gauss_seidel", *GOAL_DIRECTED):
         kw: dict[str, Any] = {"V0": V0}
-        if alg != "value_iteration":  # symmetric sweeps, rising from a lower bound of V*
-            kw = {"variant": "symmetric-gauss-seidel", "V0": GS_START}
+        if alg != "value_iteration":  # symmetric sweeps, warm or from a lower bound of V*
+            start_v = V0 if alg == "gauss_seidel" and V0 is not None else GS_START
+            kw = {"variant": "symmetric-gauss-seidel", "V0": start_v}
         r = value_iteration(mdp, epsilon=spec.epsilon, max_iter=spec.max_iter, time_limit_s=t, **kw)
     elif alg == "policy_iteration":
         r = policy_iteration(mdp, max_iter=spec.max_iter, time_limit_s=t)
@@ -238,6 +239,11 @@ class MissionAdapter:
         region should be tried (the policy reached no end, and not for lack of time)."""
         pm = cache.mdp(model, sensor, phase, vehicle.cell, region.boxes)
         s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
+        if self.widening and not reaches(pm.mdp, s0, pm.done):  # no way in this region
+            reason = "no plan reaches the pipeline's end from here with the world model as known"
+            return self._infeasible(
+                cause, step, t0, pm.mdp.n_states, reason, None, region.describe()
+            ), True
         warm = self._warm if self._warm_key == cache.key else None
         seed = self.seed + self._calls
         h = None

@@ -16,7 +16,7 @@ move out of a block b along unit move m
 in block moves, and the heuristic the L1 distance in blocks to the goal box (consistent,
 since every move costs at least 1), so A* returns a least-cost block path.
 
-Two uses:
+Three uses:
 
 * **Region.** The cells of each phase's block path join that phase's planning box
   (adapter/pipeline.py ``phase_boxes``'s ``extra``), so the way round a current or an
@@ -27,6 +27,8 @@ Two uses:
   there is no path of free cells either, and no plan in the world model can reach the
   pipeline's end (currents only add pushes to free cells). The search reports this, and
   the adapter says so without solving the whole map.
+* **A region without a way.** :func:`reaches` checks, before a region's model is solved,
+  that its `done` state can be reached from the vehicle's state at all.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -245,3 +248,36 @@ def _astar(open_, cur, strength, start, glo, ghi):  # pragma: no cover - compile
         i -= 1
         v = parent[v]
     return out, expanded
+
+
+def reaches(mdp: Any, start: int, goal: int) -> bool:
+    """Can `goal` be reached from `start` in the MDP at all, by some actions and some
+    outcomes of positive probability? If not, no policy reaches it and the model has no
+    plan: the adapter widens the region without solving it (a solve of a model with no
+    plan is the slowest kind: with gamma near 1 its values converge at rate gamma)."""
+    return bool(_reaches(mdp.next_state, mdp.prob, int(start), int(goal)))
+
+
+@njit(cache=True)
+def _reaches(ns, pr, start, goal):  # pragma: no cover - compiled
+    """Breadth-first search over the successors of positive probability, to `goal`."""
+    S, A, K = ns.shape
+    seen = np.zeros(S, dtype=np.bool_)
+    queue = np.empty(S, dtype=np.int64)
+    queue[0] = start
+    seen[start] = True
+    head, tail = 0, 1
+    while head < tail:
+        s = queue[head]
+        head += 1
+        if s == goal:
+            return True
+        for a in range(A):
+            for k in range(K):
+                if pr[s, a, k] > 0.0:
+                    t = ns[s, a, k]
+                    if not seen[t]:
+                        seen[t] = True
+                        queue[tail] = t
+                        tail += 1
+    return False
