@@ -11,12 +11,20 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 from auvplan.mdp import TabularMDP
 from auvplan.mission.mission import Mission
 from auvplan.mission.schema import parse_mission
 from auvplan.sim.log import RunLog
 from auvplan.sim.runner import run_mission
+
+# The machines are shared and noisy: property tests judge outcomes, never time (no
+# deadline, no "too slow" health check); the rest of each test's settings is its own.
+settings.register_profile(
+    "shared-machine", deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile("shared-machine")
 
 
 def random_mdp(
