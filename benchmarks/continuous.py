@@ -11,7 +11,8 @@ adapter calls after the initial one, ReplanRecord.seconds: from the event percei
 the new plan). The last row pools every replan of every scenario.
 
 Targets: a continuous pipeline mission runs >= 200x faster than real time; replanning
-median <= 50 ms and p95 <= 100 ms over the bundled scenarios.
+median <= 50 ms and p95 <= 100 ms over the bundled scenarios (rows: the pipeline
+scenarios' replans, the whale scenarios' (a new follow policy), and all together).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ def run_continuous(cfg: Config) -> list[Row]:
     run_mission(load_mission("pipeline-current"), dynamics="continuous")  # warm-up
     rows: list[Row] = []
     pooled: list[float] = []
+    by_kind: dict[str, list[float]] = {"pipeline": [], "whale": []}
     for name in names:
         mission = load_mission(name)
         t0 = time.perf_counter()
@@ -48,6 +50,7 @@ def run_continuous(cfg: Config) -> list[Row]:
         wall = time.perf_counter() - t0
         replans = [r.seconds for r in log.replans]
         pooled += replans
+        by_kind["pipeline" if name.startswith("pipeline") else "whale"] += replans
         ratio = log.duration_s / wall
         rows.append(
             {
@@ -68,20 +71,25 @@ def run_continuous(cfg: Config) -> list[Row]:
                 "met (>= 200x)": ratio >= SPEED_TARGET,
             }
         )
-    med, p95 = _ms(pooled, 50), _ms(pooled, 95)
-    rows.append(
-        {
-            "scenario": "all replans",
-            "replans": len(pooled),
-            "replan median ms": med,
-            "replan p95 ms": p95,
-            "replan max ms": _ms(pooled, 100),
-            "met (median <= 50, p95 <= 100)": med is not None
-            and p95 is not None
-            and med <= MEDIAN_TARGET_MS
-            and p95 <= P95_TARGET_MS,
-        }
-    )
+    for label, xs in (
+        ("pipeline replans", by_kind["pipeline"]),
+        ("whale replans", by_kind["whale"]),
+        ("all replans", pooled),
+    ):
+        med, p95 = _ms(xs, 50), _ms(xs, 95)
+        rows.append(
+            {
+                "scenario": label,
+                "replans": len(xs),
+                "replan median ms": med,
+                "replan p95 ms": p95,
+                "replan max ms": _ms(xs, 100),
+                "met (median <= 50, p95 <= 100)": med is not None
+                and p95 is not None
+                and med <= MEDIAN_TARGET_MS
+                and p95 <= P95_TARGET_MS,
+            }
+        )
     return rows
 
 

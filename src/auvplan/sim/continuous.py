@@ -81,6 +81,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -165,7 +166,6 @@ class ContinuousStepper:
     believed: BelievedCurrentField
     fired: set[int] = field(default_factory=set)
     samples: list[dict[str, float]] = field(default_factory=list)
-    energy_trace_j: list[float] = field(default_factory=list)
 
     @classmethod
     def for_mission(cls, mission: Mission) -> ContinuousStepper:
@@ -179,7 +179,7 @@ class ContinuousStepper:
         energy = mission.energy
         fields: list[Any] = [current_field(c, frame, energy.step_seconds) for c in spec.currents]
         if spec.world.ocean is not None:
-            base = str(mission.source).rsplit("/", 1)[0] if "/" in str(mission.source) else "."
+            base = Path(mission.source).parent  # gridded files are relative to the mission
             fields.extend(
                 spec.world.ocean.build(
                     frame.cell_size_m, energy.step_seconds, spec.world.units, base, "world.ocean"
@@ -299,7 +299,6 @@ class ContinuousStepper:
         end = m.nav()
         duration = m.time_s - t0
         energy_wh = max(0.0, m.energy_wh - e0)
-        self.energy_trace_j.append(m.energy_j)
         vehicle.cell = cell
         vehicle.heading = int(heading_of_yaw(end.psi))
         vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy_wh)
