@@ -377,9 +377,12 @@ def test_core_pose_advances_phase_and_finishes(core: AdapterCore) -> None:
     core.initial_plan()
     assert core.apply_pose((5, 5, 27), 1) is True  # the pipeline's entrance
     assert core.phase == 1 and core.step == 1
+    assert core.apply_pose((5, 5, 27), 0) is False  # the same cell: no step, no phase
     p = core.mission.pipeline
     assert p is not None
-    core.phase = len(p.segments) + 1  # as if every leg were inspected
+    for leg, seg in enumerate(p.segments, start=2):  # each leg's end reached in turn
+        assert core.apply_pose(seg.end, 1) is True and core.phase == leg
+    assert core.phase == core.n_phases == core.status().phase  # every leg inspected
     msg = _replan(core, "replan requested")
     assert msg.feasible and msg.primitives == ["surface()"]
     assert core.status().mode == "done"
@@ -442,11 +445,14 @@ def test_config_defaults() -> None:
 
 
 def test_modules_import_without_rospy() -> None:
-    """auvplan.ros.messages, .node and .cli import no ROS module."""
+    """No module of auvplan.ros imports a ROS module: the wiring loads rospy only when the
+    node runs."""
     code = (
-        "import sys; import auvplan.ros.messages, auvplan.ros.node, auvplan.ros.cli; "
+        "import sys; import auvplan.ros.messages, auvplan.ros.node, auvplan.ros.cli, "
+        "auvplan.ros.config, auvplan.ros.core, auvplan.ros.wiring, auvplan.ros.lifecycle; "
         "bad = [m for m in sys.modules if m.split('.')[0] in "
-        "('rospy', 'rosgraph', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'std_srvs')]; "
+        "('rospy', 'rosgraph', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'std_srvs', "
+        "'visualization_msgs')]; "
         "print(bad); sys.exit(1 if bad else 0)"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

@@ -15,9 +15,12 @@ import typer
 COMMAND = "ros-adapter"
 HELP = (
     "Run the mission adapter as a ROS 1 node.\n\n"
-    "Publishes ~plan, ~next_primitive and ~status; listens to ~pose, ~odom, ~perception and "
-    "~faults; serves ~replan (std_srvs/Trigger). ROS remappings and private parameters follow "
-    "the options, e.g. _latency_budget_s:=2.0 _algorithm:=policy_iteration __name:=adapter. "
+    "Publishes ~plan, ~next_primitive, ~status, ~path (nav_msgs/Path) and ~markers "
+    "(visualization_msgs/MarkerArray); listens to ~pose, ~odom, ~perception and ~faults; "
+    "serves ~replan (std_srvs/Trigger). Poses are in grid cells (_frame_id:=grid, the "
+    "default) or in metres (_frame_id:=map for ENU, _frame_id:=map_ned for NED). ROS "
+    "remappings and private parameters follow the options, e.g. _latency_budget_s:=2.0 "
+    "_algorithm:=policy_iteration __name:=adapter. "
     "--mission sets ~mission unless the parameter server already has it.\n\n"
     "Exit code: 0 when the node is stopped (Ctrl-C included), 2 when ROS, the master or the "
     "mission is missing or wrong. The reference is docs/ros.md."
@@ -31,7 +34,7 @@ def ros_adapter(
 ) -> int:
     """Run the node (blocks until ROS shuts it down); returns the exit code."""
     try:
-        from auvplan.ros.node import NODE_NAME, run_node
+        from auvplan.ros.lifecycle import NODE_NAME, run_node
     except KeyboardInterrupt:  # Ctrl-C while the modules load: a clean stop, like later
         return 0
     return run_node(mission, list(ros_args), node_name or NODE_NAME)

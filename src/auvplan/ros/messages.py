@@ -41,6 +41,8 @@ from typing import Any
 
 from auvplan.errors import AuvplanError
 from auvplan.mission.primitives import Plan, Primitive, make_primitive
+from auvplan.ros.config import PoseFrame
+from auvplan.world.frames import FrameError
 from auvplan.world.grid import ACTION_NAMES, HEADING_NAMES, Cell, Grid
 
 PERCEPTION_TYPES = ("obstacle", "drift", "whale")
@@ -342,10 +344,14 @@ def pose_to_state(
     frame_id: str = "",
     expected_frame: str = "",
     where: str = "pose",
+    frame: PoseFrame | None = None,
 ) -> tuple[Cell, int]:
-    """(cell, heading) of a pose: position (x, y, z) in grid cells, z the depth cell, rounded
-    to the nearest cell; orientation a quaternion (x, y, z, w), its yaw to the nearest compass
-    heading. A frame other than `expected_frame` (an empty frame is accepted) is an error."""
+    """(cell, heading) of a pose; orientation a quaternion (x, y, z, w), its yaw to the
+    nearest compass heading. Without `frame` (or in its ``grid`` frame) the position (x, y, z)
+    is in grid cells, z the depth cell, rounded to the nearest cell; in a metric `frame` (ENU
+    or NED, config.PoseFrame) it is in metres, mapped to the map cell that contains it and
+    the yaw read in that frame. A frame other than `expected_frame` (an empty frame is
+    accepted) is an error."""
     if frame_id and expected_frame and frame_id != expected_frame:
         raise MessageError(
             f"{where}: frame_id {show(frame_id)} is not the node's frame {expected_frame!r}"
@@ -355,14 +361,31 @@ def pose_to_state(
     norm = math.hypot(*quat)  # no overflow, unlike a sum of squares of 1e300
     if norm < 1e-6:  # as good as zero: no heading to read
         raise MessageError(f"{where}: orientation is the zero quaternion (no heading)")
+    x, y, z, w = (v / norm for v in quat)
+    yaw = yaw_from_quaternion(x, y, z, w)
+    if frame is not None and frame.metric:
+        return _metric_cell(frame, pos, where), frame.heading_of(yaw)
     cell = (round(pos[0]), round(pos[1]), round(pos[2]))
     if grid is not None and not grid.contains(cell):
         raise MessageError(
             f"{where}: position {show(pos)} is cell {show(list(cell))}, outside "
             f"the world (x 0..{grid.nx - 1}, y 0..{grid.ny - 1}, z 0..{grid.nz - 1})"
         )
-    x, y, z, w = (v / norm for v in quat)
-    return cell, heading_from_yaw(yaw_from_quaternion(x, y, z, w))
+    return cell, heading_from_yaw(yaw)
+
+
+def _metric_cell(frame: PoseFrame, pos: list[float], where: str) -> Cell:
+    """The map cell of a metric position, or a MessageError naming the map's bounds."""
+    try:
+        return frame.cell_of(pos, where)
+    except FrameError:
+        m = frame.map
+        last = (m.shape[0] - 1, m.shape[1] - 1, m.shape[2] - 1)
+        lo, hi = frame.position_m((0, 0, 0)), frame.position_m(last)
+        raise MessageError(
+            f"{where}: position {show(pos)} m in {frame.frame_id!r} is outside the world "
+            f"(cell centres from {lo} to {hi} m, cells of {m.cell_size_m:g} m)"
+        ) from None
 
 
 def _finite(values: Sequence[float], n: int, where: str) -> list[float]:
@@ -446,6 +469,9 @@ class PlanMessage:
     within_budget: bool = True
     mission: str = ""
     frame_id: str = ""
+    waypoints: list[dict[str, Any]] = field(default_factory=list)
+    waypoints_frame: str = ""
+    cell_size_m: float = 0.0
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), separators=(",", ":"))
@@ -495,9 +521,17 @@ def plan_message(
     reason: str = "",
     record: Any = None,
     sensor: str | None = None,
+    frame: PoseFrame | None = None,
     **extra: Any,
 ) -> PlanMessage:
-    """The PlanMessage of a plan; `record` is the adapter's ReplanRecord, if it made one."""
+    """The PlanMessage of a plan; `record` is the adapter's ReplanRecord, if it made one;
+    with `frame`, the plan's waypoints in metres (:func:`waypoints`)."""
+    if frame is not None:
+        extra.update(
+            waypoints=waypoints(plan, frame) if feasible else [],
+            waypoints_frame=frame.output_frame,
+            cell_size_m=frame.cell_size_m,
+        )
     return PlanMessage(
         seq=seq,
         cause=cause,
@@ -514,6 +548,31 @@ def plan_message(
         source=plan.source,
         **extra,
     )
+
+
+def waypoints(plan: Plan, frame: PoseFrame) -> list[dict[str, Any]]:
+    """The plan's waypoints in metres, in `frame`'s output frame: one per planned step (the
+    centre of the cell it should reach and the yaw of the heading it should face), and one
+    for a primitive without planned steps that has a target cell (goto's `to`; yaw null).
+    Each names its primitive's index in the plan and its map cell."""
+    out: list[dict[str, Any]] = []
+    for i, prim in enumerate(plan.primitives):
+        if prim.steps:
+            out += [
+                {
+                    "primitive": i,
+                    "cell": list(s.cell),
+                    "position": frame.position_m(s.cell),
+                    "yaw": frame.yaw_of(s.heading),
+                }
+                for s in prim.steps
+            ]
+        elif prim.target is not None:
+            t = prim.target
+            out.append(
+                {"primitive": i, "cell": list(t), "position": frame.position_m(t), "yaw": None}
+            )
+    return out
 
 
 def emergency_message(
@@ -547,6 +606,8 @@ class StatusMessage:
     (no feasible plan: emergency surface; it stays so until the node restarts).
     blocked_cells: the cells the world model believes blocked. inputs: per input topic, the
     messages accepted and rejected since the node started and the last rejection's reason.
+    position_m: the centre of the vehicle's cell in metres, in `output_frame` (the metric
+    frame of the node's outputs: ~frame_id when it is metric, else map).
     """
 
     mission: str
@@ -566,6 +627,8 @@ class StatusMessage:
     frame_id: str
     blocked_cells: int = 0
     inputs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    position_m: list[float] = field(default_factory=list)
+    output_frame: str = ""
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), separators=(",", ":"))

@@ -1,0 +1,352 @@
+"""The ROS 1 wiring of the node: rospy topics and the ~replan service around one core.
+
+:class:`AdapterNode` turns ROS messages into the core's inputs (auvplan.ros.core) and the
+core's outputs into ROS messages: ~plan, ~next_primitive and ~status (std_msgs/String, JSON),
+~path (nav_msgs/Path) and ~markers (visualization_msgs/MarkerArray), all latched. rospy and
+the message packages are imported only by :func:`load_ros`, so importing this module needs
+no ROS. The reference is docs/ros.md.
+
+Abuse: a callback never raises. Every message is checked whole by its topic's schema
+(auvplan.ros.messages) before anything is applied; a rejected one is counted per topic
+(~status `inputs`) and reported by a warning limited per topic (core.WarnLimiter).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from auvplan.errors import AuvplanError
+from auvplan.ros.config import quaternion_of_yaw
+from auvplan.ros.core import AdapterCore, MarkerSpec, WarnLimiter
+from auvplan.ros.messages import (
+    MessageError,
+    PlanMessage,
+    StatusMessage,
+    check_stamp,
+    next_primitive_message,
+    parse_fault,
+    parse_perception,
+    pose_to_state,
+    show,
+)
+
+DEBIAN_PACKAGES = (
+    "ros-core",
+    "python3-rospy",
+    "python3-std-msgs",
+    "python3-geometry-msgs",
+    "python3-nav-msgs",
+    "python3-std-srvs",
+    "python3-visualization-msgs",
+)
+STATUS_PERIOD_S = 1.0  # inputs that change no plan publish ~status at most this often
+QUEUE_SIZE = 100  # rospy's inbound queue of each input topic (messages beyond are dropped)
+
+
+class RosUnavailable(AuvplanError):
+    """rospy or a message package is missing from this Python."""
+
+
+def ros_missing_message(what: str) -> str:
+    return (
+        f"ROS 1 is not available to {sys.executable} ({what}). Install Debian's ROS 1 "
+        f"packages (apt-get install {' '.join(DEBIAN_PACKAGES)}) and run auvplan with "
+        "Debian's Python, e.g. from a venv made with "
+        "`/usr/bin/python3 -m venv --system-site-packages`."
+    )
+
+
+@dataclass
+class Ros:
+    """rospy and the message classes the node uses."""
+
+    rospy: Any
+    String: Any
+    PoseStamped: Any
+    Odometry: Any
+    Trigger: Any
+    TriggerResponse: Any
+    Path: Any = None
+    Marker: Any = None
+    MarkerArray: Any = None
+    Point: Any = None
+
+
+def load_ros() -> Ros:
+    """Import rospy and the message packages; RosUnavailable saying what to install."""
+    try:
+        import rospy
+        from geometry_msgs.msg import Point, PoseStamped
+        from nav_msgs.msg import Odometry, Path
+        from std_msgs.msg import String
+        from std_srvs.srv import Trigger, TriggerResponse
+        from visualization_msgs.msg import Marker, MarkerArray
+    except ImportError as exc:
+        raise RosUnavailable(ros_missing_message(f"cannot import {exc.name or exc}")) from None
+    return Ros(
+        rospy, String, PoseStamped, Odometry, Trigger, TriggerResponse, Path, Marker,
+        MarkerArray, Point,
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------------------- message builders
+def path_message(ros: Ros, plan: PlanMessage, stamp: Any) -> Any:
+    """The plan's waypoints as a nav_msgs/Path in their frame (an infeasible plan: empty)."""
+    path = ros.Path()
+    path.header.frame_id = plan.waypoints_frame
+    path.header.stamp = stamp
+    for i, wp in enumerate(plan.waypoints):
+        ps = ros.PoseStamped()
+        ps.header.frame_id = plan.waypoints_frame
+        ps.header.stamp = stamp
+        ps.header.seq = i
+        p = ps.pose.position
+        p.x, p.y, p.z = wp["position"]
+        o = ps.pose.orientation
+        o.x, o.y, o.z, o.w = quaternion_of_yaw(wp["yaw"]) if wp["yaw"] is not None else (0, 0, 0, 1)
+        path.poses.append(ps)
+    return path
+
+
+_MARKER_TYPES = {"arrow": "ARROW", "cube_list": "CUBE_LIST", "line_strip": "LINE_STRIP"}
+
+
+def marker_array(ros: Ros, specs: Sequence[MarkerSpec], frame_id: str, stamp: Any) -> Any:
+    """The core's marker specs as a visualization_msgs/MarkerArray in `frame_id`."""
+    M = ros.Marker
+    out = ros.MarkerArray()
+    for spec in specs:
+        m = M()
+        m.header.frame_id = frame_id
+        m.header.stamp = stamp
+        m.ns, m.id = spec.ns, spec.id
+        if spec.kind == "delete_all":
+            m.action = M.DELETEALL
+            out.markers.append(m)
+            continue
+        m.type = getattr(M, _MARKER_TYPES[spec.kind])
+        m.action = M.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x, m.scale.y, m.scale.z = spec.scale
+        m.color.r, m.color.g, m.color.b, m.color.a = spec.color
+        m.points = [ros.Point(x, y, z) for x, y, z in spec.points]
+        m.text = spec.text
+        out.markers.append(m)
+    return out
+
+
+# ---------------------------------------------------------------------- the node
+class AdapterNode:
+    """The ROS interface of one AdapterCore (topics and service: docs/ros.md)."""
+
+    def __init__(self, core: AdapterCore, ros: Ros) -> None:
+        self.core = core
+        self.ros = ros
+        self.rospy = ros.rospy
+        self._last_status = 0.0
+        self._status_total = -1  # core.inputs.total when ~status was last published
+        self._status_lock = threading.Lock()  # statuses go out in the order they are made
+        self._markers_lock = threading.Lock()
+        self._markers_version = -1  # the world model's version the last ~markers showed
+        self.limiter = WarnLimiter()
+        core.on_plan = self._publish_plan
+        core.on_status = self._publish_status
+        rp = self.rospy
+        self.pub_plan = rp.Publisher("~plan", ros.String, queue_size=10, latch=True)
+        self.pub_next = rp.Publisher("~next_primitive", ros.String, queue_size=10, latch=True)
+        self.pub_status = rp.Publisher("~status", ros.String, queue_size=10, latch=True)
+        self.pub_path = rp.Publisher("~path", ros.Path, queue_size=10, latch=True)
+        self.pub_markers = rp.Publisher("~markers", ros.MarkerArray, queue_size=10, latch=True)
+        self.subscribers: list[Any] = []
+        self.service: Any = None
+
+    def start(self) -> PlanMessage:
+        """Publish the initial plan, then listen to the input topics and the service."""
+        self._publish_status()
+        self._publish_markers()
+        msg = self.core.initial_plan()
+        rp, ros = self.rospy, self.ros
+        self.subscribers = [
+            rp.Subscriber(f"~{topic[1:]}", kind, callback, queue_size=QUEUE_SIZE)
+            for topic, kind, callback in (
+                ("~pose", ros.PoseStamped, self._on_pose),
+                ("~odom", ros.Odometry, self._on_odom),
+                ("~perception", ros.String, self._on_perception),
+                ("~faults", ros.String, self._on_faults),
+            )
+        ]
+        self.service = rp.Service("~replan", ros.Trigger, self._on_replan)
+        return msg
+
+    def tick(self) -> None:
+        """The main thread's periodic call: publish ~status when inputs were handled since the
+        last one (poses, rejected messages) and it is STATUS_PERIOD_S old. Never raises."""
+        try:
+            if self.core.inputs.total == self._status_total:
+                return
+            if time.monotonic() - self._last_status >= STATUS_PERIOD_S:
+                self._publish_status()
+        except Exception:
+            self._warn("~status", "cannot publish ~status", traceback.format_exc())
+
+    # ------------------------------------------------------------------ outputs
+    def _publish_plan(self, msg: PlanMessage) -> None:
+        rp = self.rospy
+        if rp.is_shutdown():
+            return
+        self.pub_plan.publish(self.ros.String(data=msg.to_json()))
+        self.pub_next.publish(self.ros.String(data=json.dumps(next_primitive_message(msg))))
+        self.pub_path.publish(path_message(self.ros, msg, rp.Time.now()))
+        if msg.feasible:
+            rp.loginfo(f"published {msg.summary()} ({msg.seconds:.3f} s, {msg.n_states} states)")
+        else:
+            rp.logwarn(f"published {msg.summary()}")
+        if not msg.within_budget:
+            rp.logwarn(
+                f"plan {msg.seq} took {msg.latency_s:.3f} s from its cause to publication, over "
+                f"the latency budget of {self.core.config.latency_budget_s} s"
+            )
+
+    def _publish_status(self, _status: StatusMessage | None = None) -> None:
+        """Publish the core's status as it is now (the one passed in may be older)."""
+        if self.rospy.is_shutdown():
+            return
+        with self._status_lock:
+            total = self.core.inputs.total
+            status = self.core.status()
+            self._last_status = time.monotonic()
+            self._status_total = total
+            self.pub_status.publish(self.ros.String(data=status.to_json()))
+
+    def _publish_markers(self) -> None:
+        """Publish ~markers if the world model changed since the last ones."""
+        if self.rospy.is_shutdown() or self.core.model.version == self._markers_version:
+            return
+        with self._markers_lock:
+            version, specs = self.core.markers()
+            if version == self._markers_version:
+                return
+            frame = self.core.frame.output_frame
+            self.pub_markers.publish(marker_array(self.ros, specs, frame, self.rospy.Time.now()))
+            self._markers_version = version
+
+    # ------------------------------------------------------------------ inputs
+    def _accept(self, topic: str, apply: Callable[[], str | None]) -> tuple[bool, str | None]:
+        """Check and apply one message: (accepted, what it calls for). A rejected message is
+        counted and warned about (rate-limited); nothing escapes to rospy."""
+        try:
+            cause = apply()
+        except MessageError as exc:
+            self._reject(topic, str(exc))
+            return False, None
+        except Exception as exc:  # a bug, not the sender's fault: the same, with the traceback
+            self._reject(topic, f"{type(exc).__name__}: {show(str(exc))}", traceback.format_exc())
+            return False, None
+        self.core.inputs.accepted(topic)
+        return True, cause
+
+    def _reject(self, topic: str, reason: str, trace: str = "") -> None:
+        self.core.inputs.rejected(topic, reason)
+        self._warn(topic, f"ignored a {topic} message: {reason}", trace)
+
+    def _warn(self, key: str, text: str, trace: str = "") -> None:
+        """Log `text` (with a traceback: as an error) unless `key` has used up its warnings
+        (WarnLimiter); the one logged after a pause says how many were held back."""
+        held = self.limiter.allow(key)
+        if held is None:
+            return
+        if held:
+            text += f" ({held} more {key} warnings held back since the last one)"
+        if trace:
+            self.rospy.logerr(f"{text}\n{trace}")
+        else:
+            self.rospy.logwarn(text)
+
+    def _pose(self, topic: str, header: Any, pose: Any) -> str | None:
+        where = topic[1:]
+        core = self.core
+        p, o = pose.position, pose.orientation
+        cell, heading = pose_to_state(
+            (p.x, p.y, p.z),
+            (o.x, o.y, o.z, o.w),
+            core.mission.grid,
+            header.frame_id,
+            core.config.frame_id,
+            where,
+            core.frame,
+        )
+        stamp = check_stamp(header.stamp.to_sec(), self.rospy.get_time(), where)
+        return "phase" if core.apply_pose(cell, heading, stamp, where) else None
+
+    def _on_pose(self, msg: Any) -> None:
+        self._pose_message("~pose", msg.header, msg.pose)
+
+    def _on_odom(self, msg: Any) -> None:
+        self._pose_message("~odom", msg.header, msg.pose.pose)
+
+    def _pose_message(self, topic: str, header: Any, pose: Any) -> None:
+        _, phase = self._accept(topic, lambda: self._pose(topic, header, pose))
+        if phase:  # other poses: ~status from tick(), at most once per STATUS_PERIOD_S
+            self._publish_status()
+
+    def _on_perception(self, msg: Any) -> None:
+        received = time.monotonic()
+
+        def apply() -> str | None:
+            return self.core.apply_perception(parse_perception(msg.data, self.core.mission.grid))
+
+        ok, cause = self._accept("~perception", apply)
+        if ok:
+            try:
+                self._publish_markers()
+            except Exception:
+                self._warn("~markers", "cannot publish ~markers", traceback.format_exc())
+            self._event("~perception", cause, received)
+
+    def _on_faults(self, msg: Any) -> None:
+        received = time.monotonic()
+        core = self.core
+
+        def apply() -> str | None:
+            return core.apply_fault(parse_fault(msg.data, core.capabilities(), core.capacity_wh))
+
+        ok, cause = self._accept("~faults", apply)
+        if ok and cause is None:
+            self._info("~faults", f"fault message changes nothing: {show(msg.data, 200)}")
+        if ok:
+            self._event("~faults", cause, received)
+
+    def _info(self, topic: str, text: str) -> None:
+        if self.limiter.allow(f"{topic} info") is not None:
+            self.rospy.loginfo(text)
+
+    def _event(self, topic: str, cause: str | None, received: float) -> None:
+        """After an accepted perception or fault: replan for its cause, or publish ~status."""
+        try:
+            if cause is None:
+                self._publish_status()
+            elif self.core.replan(cause, received) is None:
+                self._info(topic, f"emergency surface ordered: not replanning for '{cause}'")
+                self._publish_status()
+        except Exception:
+            self._warn(topic, f"replan for a {topic} message failed", traceback.format_exc())
+
+    def _on_replan(self, _request: Any) -> Any:
+        resp = self.ros.TriggerResponse
+        try:
+            msg = self.core.replan("replan requested")
+        except Exception as exc:
+            self.rospy.logerr(f"~replan failed:\n{traceback.format_exc()}")
+            return resp(success=False, message=f"replan failed: {exc}")
+        if msg is None:
+            cur = self.core.current
+            why = cur.reason if cur is not None else ""
+            return resp(success=False, message=f"emergency surface ordered ({why}): not replanning")
+        return resp(success=msg.feasible, message=msg.summary())

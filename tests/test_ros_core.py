@@ -1,0 +1,301 @@
+"""The ROS node's frames, metric outputs and core, without ROS (auvplan.ros.config and
+auvplan.ros.core): poses in metres (ENU and NED, REP-103/105), the plan's waypoints, the
+rviz markers of the world model, and the executive's capability check shared by the core.
+The same over a real roscore is tests/test_ros.py."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from types import SimpleNamespace
+from typing import Any
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from auvplan.errors import AuvplanError
+from auvplan.mission.mission import Mission, load_mission
+from auvplan.mission.primitives import Plan, make_primitive
+from auvplan.ros.config import (
+    PoseFrame,
+    cell_size_of,
+    check_config,
+    convention_of,
+    quaternion_of_yaw,
+)
+from auvplan.ros.core import AdapterCore, check_plan, world_markers
+from auvplan.ros.messages import (
+    DriftPerception,
+    FaultUpdate,
+    MessageError,
+    ObstaclePerception,
+    PlanMessage,
+    StatusMessage,
+    WhalePerception,
+    pose_to_state,
+)
+from auvplan.ros.node import NodeConfig
+from auvplan.vehicle import Mode
+from auvplan.world.frames import DEFAULT_CELL_SIZE_M, MapFrame
+from auvplan.world.grid import HEADING_NAMES
+
+S = DEFAULT_CELL_SIZE_M
+MISSION = "pipeline-nominal"
+
+
+def _frame(frame_id: str, cell_size_m: float = S) -> PoseFrame:
+    return PoseFrame(frame_id, MapFrame(cell_size_m, (30, 30, 30)))
+
+
+def _pose(frame: PoseFrame, position: Any, yaw: float) -> tuple[Any, int]:
+    return pose_to_state(position, quaternion_of_yaw(yaw), None, frame.frame_id, frame.frame_id,
+                         "pose", frame)  # fmt: skip
+
+
+# ---------------------------------------------------------------------- import hygiene
+def test_the_core_imports_no_ros() -> None:
+    """auvplan.ros.core needs neither rospy nor the ROS 1 wiring (ready for a ROS 2 one)."""
+    code = (
+        "import sys; import auvplan.ros.core, auvplan.ros.config; "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('rospy', 'rosgraph', "
+        "'std_msgs', 'geometry_msgs', 'nav_msgs', 'std_srvs', 'visualization_msgs') "
+        "or m in ('auvplan.ros.wiring', 'auvplan.ros.lifecycle')]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+# ---------------------------------------------------------------------- frames
+@pytest.mark.parametrize(
+    ("frame_id", "convention"),
+    [("grid", "grid"), ("map", "enu"), ("odom", "enu"), ("map_ned", "ned"), ("odom_ned", "ned")],
+)
+def test_frame_conventions(frame_id: str, convention: str) -> None:
+    assert convention_of(frame_id) == convention
+
+
+def test_enu_pose_in_metres_is_the_cell_that_contains_it() -> None:
+    enu = _frame("map")
+    # x east 12.4 m, y north 7.6 m, 135 m deep (ENU z up); yaw pi/2 faces north
+    assert _pose(enu, (12.4, 7.6, -135.0), math.pi / 2) == ((2, 2, 27), 0)
+    assert _pose(enu, (-2.4, 0.0, 2.4), 0.0) == ((0, 0, 0), 1)  # the surface cell: air above
+    assert _pose(enu, (147.4, 147.4, -147.4), math.pi) == ((29, 29, 29), 3)
+
+
+def test_ned_pose_in_metres_is_the_same_cell() -> None:
+    ned = _frame("map_ned")
+    # x north 7.6 m, y east 12.4 m, z down 135 m; NED yaw from north, clockwise
+    assert _pose(ned, (7.6, 12.4, 135.0), 0.0) == ((2, 2, 27), 0)  # north
+    assert _pose(ned, (7.6, 12.4, 135.0), math.pi / 2)[1] == 1  # east
+    assert _pose(ned, (7.6, 12.4, 135.0), math.pi)[1] == 2  # south
+    assert _pose(ned, (7.6, 12.4, 135.0), -math.pi / 2)[1] == 3  # west
+
+
+@pytest.mark.parametrize(
+    ("frame_id", "position"),
+    [
+        ("map", (0.0, 0.0, 10.0)),  # 10 m above the sea
+        ("map", (-2.6, 0.0, 0.0)),
+        ("map", (147.6, 0.0, 0.0)),
+        ("map", (0.0, 0.0, -147.6)),  # below the map's deepest cell
+        ("map_ned", (0.0, 0.0, -2.6)),
+        ("map", (1e308, 0.0, 0.0)),
+    ],
+)
+def test_metric_pose_off_the_map_is_rejected(frame_id: str, position: Any) -> None:
+    with pytest.raises(MessageError, match=f"outside the world.*cells of {S:g} m"):
+        _pose(_frame(frame_id), position, 0.0)
+
+
+def test_a_metric_frame_rejects_poses_of_another_frame() -> None:
+    with pytest.raises(MessageError, match="frame_id 'grid' is not the node's frame 'map'"):
+        pose_to_state((0, 0, 0), (0, 0, 0, 1), None, "grid", "map", "pose", _frame("map"))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.sampled_from(["map", "odom_ned", "grid"]),
+    st.tuples(*(st.integers(0, 29),) * 3),
+    st.integers(0, 3),
+    st.floats(0.5, 20.0),
+)
+def test_outputs_read_back_as_the_same_cell_and_heading(
+    frame_id: str, cell: tuple[int, int, int], heading: int, size: float
+) -> None:
+    """A cell centre and heading yaw that the node publishes, sent back as a pose in the
+    same frame, is the same cell and heading."""
+    frame = _frame(frame_id, size)
+    out = PoseFrame(frame.output_frame, frame.map)  # the frame the metres are written in
+    assert _pose(out, out.position_m(cell), out.yaw_of(heading)) == (cell, heading)
+
+
+def test_a_grid_node_writes_its_metres_in_map_enu() -> None:
+    grid = _frame("grid")
+    assert (grid.output_frame, grid.output_convention) == ("map", "enu")
+    assert grid.position_m((2, 3, 4)) == [10.0, 15.0, -20.0]
+    ned = _frame("odom_ned", 2.0)
+    assert ned.output_frame == "odom_ned" and ned.position_m((2, 3, 4)) == [6.0, 4.0, 8.0]
+    assert ned.yaw_of(1) == pytest.approx(math.pi / 2)  # east in NED
+
+
+def test_cell_size_comes_from_the_mission_with_a_documented_fallback() -> None:
+    with_size = SimpleNamespace(spec=SimpleNamespace(world=SimpleNamespace(cell_size_m=2.5)))
+    without = SimpleNamespace(spec=SimpleNamespace(world=SimpleNamespace()))
+    assert cell_size_of(with_size) == 2.5  # type: ignore[arg-type]
+    assert cell_size_of(without) == DEFAULT_CELL_SIZE_M  # type: ignore[arg-type]
+    mission = load_mission(MISSION)
+    frame = PoseFrame.of(mission, "map")
+    assert frame.cell_size_m == cell_size_of(mission)
+    assert frame.map.shape == (30, 30, 30)
+
+
+@pytest.mark.parametrize("frame", ["", " map", "map "])
+def test_config_rejects_a_blank_frame(frame: str) -> None:
+    with pytest.raises(AuvplanError, match="~frame_id must be a frame name"):
+        check_config({"mission": MISSION, "frame_id": frame})
+
+
+# ---------------------------------------------------------------------- the core in metres
+@pytest.fixture(scope="module")
+def mission() -> Mission:
+    return load_mission(MISSION)
+
+
+def _core(mission: Mission, frame_id: str = "map") -> AdapterCore:
+    return AdapterCore(mission, NodeConfig(MISSION, latency_budget_s=30.0, frame_id=frame_id))
+
+
+@pytest.mark.parametrize("frame_id", ["map", "map_ned", "grid"])
+def test_plan_waypoints_are_the_planned_cells_in_metres(mission: Mission, frame_id: str) -> None:
+    core = _core(mission, frame_id)
+    msg = PlanMessage.from_json(core.initial_plan().to_json())
+    steps = [
+        (i, s) for i, d in enumerate(msg.primitives_detail) for s in d["steps"]
+    ]  # fmt: skip
+    assert steps and len(msg.waypoints) == len(steps)
+    frame = core.frame
+    assert msg.waypoints_frame == frame.output_frame and msg.cell_size_m == frame.cell_size_m
+    for wp, (i, step) in zip(msg.waypoints, steps, strict=True):
+        assert wp["primitive"] == i and wp["cell"] == step["cell"]
+        assert wp["position"] == frame.position_m(tuple(step["cell"]))
+        assert wp["yaw"] == frame.yaw_of(HEADING_NAMES.index(step["heading"]))
+    z = msg.waypoints[-1]["position"][2]  # the track ends on the pipeline, 27 cells deep
+    depth = z if frame.output_convention == "ned" else -z
+    assert depth == 27 * frame.cell_size_m
+
+
+def test_an_infeasible_plan_has_no_waypoints(mission: Mission) -> None:
+    core = _core(mission)
+    core.initial_plan()
+    for cap in ("camera", "imaging_sonar"):
+        core.apply_fault(FaultUpdate(((cap, False),)))
+    msg = core.replan("imaging_sonar failed")
+    assert msg is not None and not msg.feasible and msg.waypoints == []
+
+
+def test_metric_poses_move_the_core(mission: Mission) -> None:
+    core = _core(mission, "map_ned")
+    core.initial_plan()
+    frame = core.frame
+    entrance = (5, 5, 27)
+    cell, heading = _pose(frame, frame.position_m(entrance), frame.yaw_of(1))
+    assert core.apply_pose(cell, heading) is True and core.phase == 1  # the entrance
+    status = StatusMessage.from_json(core.status().to_json())
+    assert status.cell == [5, 5, 27] and status.heading == "E"
+    assert status.position_m == [25.0, 25.0, 135.0] and status.output_frame == "map_ned"
+
+
+def test_markers_show_the_believed_world(mission: Mission) -> None:
+    core = _core(mission)
+    core.initial_plan()
+    version, before = core.markers()
+    assert [m.ns for m in before] == ["", "pipeline"]  # nothing believed yet but the chart
+    core.apply_perception(ObstaclePerception(((29, 29, 29), (28, 29, 29))))
+    core.apply_perception(DriftPerception((10, 5, 27), (9, 5, 27), (-1, 0, 0)))
+    version2, specs = core.markers()
+    assert version2 > version
+    by_ns = {(m.ns, m.id): m for m in specs}
+    assert specs[0].kind == "delete_all"
+    frame = core.frame
+    obstacles = by_ns["obstacles", 0]
+    assert obstacles.kind == "cube_list" and obstacles.scale == (S, S, S)
+    assert {tuple(p) for p in obstacles.points} == {
+        tuple(frame.position_m(c)) for c in core.model.blocked
+    }
+    (believed,) = core.model.currents
+    cubes = by_ns["currents", 0]
+    assert {tuple(p) for p in cubes.points} == {tuple(frame.position_m(c)) for c in believed.cells}
+    assert "current [-1, 0, 0]" in cubes.text
+    start, end = by_ns["current_arrows", 0].points
+    assert end[0] < start[0] and end[1:] == start[1:]  # along -x: west, in ENU
+    n = len(believed.cells)
+    centre = [sum(c[k] for c in believed.cells) / n for k in range(3)]
+    assert start == tuple(frame.position_m(centre))  # type: ignore[arg-type]  # the centroid
+    pipeline = by_ns["pipeline", 0]
+    assert mission.pipeline is not None
+    assert list(pipeline.points) == [tuple(frame.position_m(c)) for c in mission.pipeline.waypoints]
+
+
+def test_markers_draw_at_most_max_cells(mission: Mission, monkeypatch: pytest.MonkeyPatch) -> None:
+    import auvplan.ros.core as core_module
+
+    monkeypatch.setattr(core_module, "MAX_MARKER_CELLS", 100)
+    model = mission.new_world_model()
+    model.add_blocked((x, y, z) for x in range(30) for y in range(30) for z in range(30))
+    (obstacles,) = [m for m in world_markers(model, _frame("map")) if m.ns == "obstacles"]
+    assert len(obstacles.points) == 100
+    assert obstacles.text == "26900 of 27000 blocked cells not drawn"
+
+
+# ---------------------------------------------------------------------- the executive's check
+def test_check_plan_is_each_primitives_own_check(mission: Mission) -> None:
+    core = _core(mission)
+    plan = core.initial_plan()
+    assert core.plan is not None
+    vehicle = mission.new_vehicle()
+    assert vehicle.mode == Mode.OFF  # the check takes it as initialized, as the executive does
+    model = mission.new_world_model()
+    assert check_plan(core.plan, vehicle, model, 0, mission, core.task) is None
+    vehicle.capabilities["imu"] = False
+    problem = check_plan(core.plan, vehicle, model, 0, mission, core.task)
+    assert problem == f"capability check failed for {plan.primitives[0]}: imu failed"
+    vehicle.capabilities["imu"] = True
+    vehicle.battery_wh = mission.reserve_wh  # nothing above the reserve
+    problem = check_plan(core.plan, vehicle, model, 0, mission, core.task)
+    assert problem is not None and "Wh with surfacing and reserve" in problem
+    surface = Plan([make_primitive("emergencySurface")], "executive")
+    assert check_plan(surface, vehicle, model, 0, mission, core.task) is None  # never checked
+
+
+def test_core_replans_with_the_task_and_publishes_its_check(mission: Mission) -> None:
+    core = _core(mission)
+    core.initial_plan()
+    core.apply_fault(FaultUpdate((("pressure_sensor", False),)))
+    msg = core.replan("pressure_sensor failed")
+    assert msg is not None and not msg.feasible and msg.source == "executive"
+    assert msg.reason.startswith("capability check failed for ")
+    assert msg.reason.endswith("pressure_sensor failed")
+
+
+def test_a_task_without_replans_keeps_its_plan() -> None:
+    """Whale tracking makes no plan after its initial one: a new battery charge or a
+    replan request keeps the plan in force; a new course of the whale gives a new follow
+    policy with it; a lost camera fails the capability check of the plan."""
+    core = AdapterCore(load_mission("whale-p100"), NodeConfig("whale-p100"))
+    first = core.initial_plan()
+    core.apply_fault(FaultUpdate(battery_wh=1000.0))
+    again = core.replan("battery at 1000.0 Wh")
+    assert again is not None and again.feasible and again.primitives == first.primitives
+    assert again.n_states == 0  # no adapter call: nothing to follow yet
+    assert core.apply_perception(ObstaclePerception(((1, 1, 1),))) is None  # no replan
+    cause = core.apply_perception(WhalePerception((12, 12, 10), 3))
+    assert cause is not None
+    follow = core.replan(cause)
+    assert follow is not None and follow.primitives == first.primitives and follow.n_states > 0
+    core.apply_fault(FaultUpdate((("camera", False),)))
+    lost = core.replan("camera failed")
+    assert lost is not None and not lost.feasible
+    assert lost.reason.startswith("capability check failed for waitForTarget")
