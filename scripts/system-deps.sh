@@ -4,7 +4,7 @@
 # Installs whatever is missing (as root, or through sudo); does nothing when all are there.
 set -euo pipefail
 PACKAGES=(ros-core python3-rospy python3-std-msgs python3-geometry-msgs python3-nav-msgs
-          python3-std-srvs python3-rosbag chromium chromium-driver)
+          python3-std-srvs python3-visualization-msgs python3-rosbag chromium chromium-driver)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import json
+import math
 import os
 import shutil
 import signal
@@ -36,7 +37,7 @@ pytestmark = [
 
 DEBIAN_PACKAGES = (
     "ros-core python3-rospy python3-std-msgs python3-geometry-msgs python3-nav-msgs "
-    "python3-std-srvs"
+    "python3-std-srvs python3-visualization-msgs"
 )
 STARTUP_TIMEOUT = 120.0  # a node's first plan (a cold numba cache compiles the kernels)
 TIMEOUT = 20.0  # any other wait
@@ -57,6 +58,7 @@ def _require_ros() -> None:
         import rospy  # noqa: F401
         import std_msgs.msg  # noqa: F401
         import std_srvs.srv  # noqa: F401
+        import visualization_msgs.msg  # noqa: F401
     except ImportError as exc:
         problems.append(f"{sys.executable} cannot import {exc.name or exc}")
     if problems:
@@ -206,19 +208,27 @@ def _read(path: Path) -> str:
 
 # ---------------------------------------------------------------------- helpers
 class Listener:
-    """Every JSON message of a std_msgs/String topic, with the time it arrived."""
+    """Every message of a topic, with the time it arrived: by default the JSON of a
+    std_msgs/String topic, else messages of type `kind` made plain by `decode`."""
 
-    def __init__(self, rospy: Any, topic: str) -> None:
+    def __init__(
+        self,
+        rospy: Any,
+        topic: str,
+        kind: Any = None,
+        decode: Callable[[Any], dict[str, Any]] | None = None,
+    ) -> None:
         from std_msgs.msg import String
 
         self.topic = topic
         self.messages: list[tuple[float, dict[str, Any]]] = []
         self._cond = threading.Condition()
-        self._sub = rospy.Subscriber(topic, String, self._callback, queue_size=100)
+        self._decode = decode or (lambda msg: json.loads(msg.data))
+        self._sub = rospy.Subscriber(topic, kind or String, self._callback, queue_size=100)
 
     def _callback(self, msg: Any) -> None:
         t = time.monotonic()
-        data = json.loads(msg.data)
+        data = self._decode(msg)
         with self._cond:
             self.messages.append((t, data))
             self._cond.notify_all()
@@ -309,11 +319,11 @@ def start_node(rospy_client: Any, tmp_path: Path) -> Iterator[Callable[..., Node
 
 
 @pytest.fixture
-def listeners(rospy_client: Any) -> Iterator[Callable[[str], Listener]]:
+def listeners(rospy_client: Any) -> Iterator[Callable[..., Listener]]:
     made: list[Listener] = []
 
-    def listen(topic: str) -> Listener:
-        made.append(Listener(rospy_client, topic))
+    def listen(topic: str, kind: Any = None, decode: Any = None) -> Listener:
+        made.append(Listener(rospy_client, topic, kind, decode))
         return made[-1]
 
     yield listen
@@ -530,3 +540,139 @@ def test_unknown_mission_exits_2_with_a_message(start_node: Any) -> None:
     assert rc == 2
     assert "'no-such-mission' is neither a bundled scenario" in node.stderr()
     assert "Traceback" not in node.stderr()
+
+
+# ---------------------------------------------------------------------- metres, rviz
+def _path_data(msg: Any) -> dict[str, Any]:
+    return {
+        "frame_id": msg.header.frame_id,
+        "poses": [
+            {
+                "frame_id": p.header.frame_id,
+                "position": [p.pose.position.x, p.pose.position.y, p.pose.position.z],
+                "orientation": [
+                    p.pose.orientation.x,
+                    p.pose.orientation.y,
+                    p.pose.orientation.z,
+                    p.pose.orientation.w,
+                ],
+            }
+            for p in msg.poses
+        ],
+    }
+
+
+def _markers_data(msg: Any) -> dict[str, Any]:
+    return {
+        "markers": [
+            {
+                "frame_id": m.header.frame_id,
+                "ns": m.ns,
+                "id": m.id,
+                "type": m.type,
+                "action": m.action,
+                "scale": [m.scale.x, m.scale.y, m.scale.z],
+                "points": [(p.x, p.y, p.z) for p in m.points],
+                "text": m.text,
+            }
+            for m in msg.markers
+        ]
+    }
+
+
+def _path_matches(path: dict[str, Any], plan: dict[str, Any]) -> bool:
+    return [p["position"] for p in path["poses"]] == [w["position"] for w in plan["waypoints"]]
+
+
+def _yaw(q: list[float]) -> float:
+    x, y, z, w = q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def test_metric_poses_path_and_markers_in_rviz_frames(
+    rospy_client: Any, start_node: Any, listeners: Any
+) -> None:
+    """A node in the ENU `map` frame: a pose in metres sets the vehicle's cell; ~path is
+    every plan's waypoints in metres (a nav_msgs/Path); ~markers shows the obstacles and
+    the currents the world model believes, and the charted pipeline."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path as NavPath
+    from std_srvs.srv import Trigger
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from auvplan.mission.mission import load_mission
+    from auvplan.ros.config import PoseFrame
+
+    node, plans = _started(start_node, listeners, f"_mission:={MISSION}", "_frame_id:=map")
+    mission = load_mission(MISSION)
+    frame = PoseFrame.of(mission, "map")
+    s = frame.cell_size_m
+    paths = listeners(node.topic("path"), NavPath, _path_data)
+    markers = listeners(node.topic("markers"), MarkerArray, _markers_data)
+    status = listeners(node.topic("status"))
+
+    # the initial plan: its waypoints in metres, and the same as a Path in `map`
+    _, first = plans.wait_for(lambda d: d["seq"] == 1, node=node)
+    assert first["waypoints_frame"] == "map" and first["cell_size_m"] == s
+    cells = [st["cell"] for d in first["primitives_detail"] for st in d["steps"]]
+    assert [w["cell"] for w in first["waypoints"]] == cells
+    assert [w["position"] for w in first["waypoints"]] == [
+        [c[0] * s, c[1] * s, -c[2] * s + 0.0] for c in cells
+    ]
+    _, path = paths.wait_for(lambda d: _path_matches(d, first), node=node)
+    assert path["frame_id"] == "map" and len(path["poses"]) == len(cells)
+    for pose, wp in zip(path["poses"], first["waypoints"], strict=True):
+        assert pose["frame_id"] == "map"
+        assert math.isclose(math.cos(_yaw(pose["orientation"]) - wp["yaw"]), 1.0)
+    _, initial = markers.wait_for(lambda d: any(m["ns"] == "pipeline" for m in d["markers"]))
+    assert initial["markers"][0]["action"] == Marker.DELETEALL
+    (line,) = [m for m in initial["markers"] if m["ns"] == "pipeline"]
+    assert line["type"] == Marker.LINE_STRIP and line["frame_id"] == "map"
+    chart = [(5, 5, 27), (20, 5, 27), (20, 22, 27), (8, 22, 27)]  # pipeline-nominal's
+    assert line["points"] == [(x * s, y * s, -z * s) for x, y, z in chart]
+
+    # a pose in metres (ENU: z up, 50 m deep), facing north
+    pose = _publisher(rospy_client, node.topic("pose"), PoseStamped)
+    msg = PoseStamped()
+    msg.header.frame_id = "map"
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 5 * s + 1.0, 5 * s - 1.0, -50.0
+    msg.pose.orientation.z, msg.pose.orientation.w = math.sin(math.pi / 4), math.cos(math.pi / 4)
+    deadline = time.monotonic() + TIMEOUT
+    while not any(d["cell"] == [5, 5, 10] for _, d in status.messages):
+        if time.monotonic() > deadline:
+            pytest.fail(f"the metric pose never showed in ~status:\n{node.stderr()}")
+        pose.publish(msg)
+        time.sleep(0.3)
+    _, st = status.wait_for(lambda d: d["cell"] == [5, 5, 10], node=node)
+    assert st["heading"] == "N" and st["position_m"] == [5 * s, 5 * s, -10 * s]
+
+    # an obstacle on the plan and a current felt: both in ~markers, and a new ~path
+    perception = _publisher(rospy_client, node.topic("perception"))
+    blocked = [[19, 11, 26], [19, 12, 26]]
+    perception.publish(_fault(json.dumps({"type": "obstacle", "cells": blocked})))
+    drift = {"type": "drift", "origin": [5, 5, 10], "cell": [5, 6, 10], "direction": [0, 1, 0]}
+    perception.publish(_fault(json.dumps(drift)))
+    _, shown = markers.wait_for(
+        lambda d: any(m["ns"] == "currents" for m in d["markers"]), node=node
+    )
+    model = mission.new_world_model()  # what the node's world model believes now
+    model.add_blocked(tuple(c) for c in blocked)
+    model.feel_current((5, 5, 10), (5, 6, 10), (0, 1, 0))
+    (believed,) = (c.cells for c in model.currents)
+    (cubes,) = [m for m in shown["markers"] if m["ns"] == "obstacles"]
+    assert cubes["type"] == Marker.CUBE_LIST and cubes["scale"] == [s, s, s]
+    assert sorted(cubes["points"]) == sorted((x * s, y * s, -z * s) for x, y, z in model.blocked)
+    (current,) = [m for m in shown["markers"] if m["ns"] == "currents"]
+    assert sorted(current["points"]) == sorted((x * s, y * s, -z * s) for x, y, z in believed)
+    (arrow,) = [m for m in shown["markers"] if m["ns"] == "current_arrows"]
+    (x0, y0, z0), (x1, y1, z1) = arrow["points"]
+    assert arrow["type"] == Marker.ARROW and y1 > y0 and (x1, z1) == (x0, z0)  # north
+    rospy_client.wait_for_service(node.topic("replan"), timeout=TIMEOUT)
+    answer = _call(rospy_client.ServiceProxy(node.topic("replan"), Trigger))
+    assert answer.success is True
+    _, plan = plans.wait_for(lambda d: d["cause"] == "replan requested", node=node)
+    _, path = paths.wait_for(lambda d: _path_matches(d, plan), node=node)
+    start = path["poses"][0]["position"]
+    assert max(abs(a - b) for a, b in zip(start, [5 * s, 6 * s, -10 * s], strict=True)) <= s
+    on_path = {tuple(w["cell"]) for w in plan["waypoints"]}
+    assert not on_path & {tuple(c) for c in blocked}
