@@ -132,6 +132,24 @@ def test_outputs_read_back_as_the_same_cell_and_heading(
     assert _pose(out, out.position_m(cell), out.yaw_of(heading)) == (cell, heading)
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    st.sampled_from(["map", "map_ned"]),
+    st.lists(st.floats(), min_size=3, max_size=3),
+    st.lists(st.floats(), min_size=4, max_size=4),
+)
+def test_any_metric_pose_is_a_cell_on_the_map_or_rejected(
+    frame_id: str, position: list[float], orientation: list[float]
+) -> None:
+    frame = _frame(frame_id)
+    try:
+        cell, heading = pose_to_state(position, orientation, None, "", frame_id, "pose", frame)
+    except MessageError as exc:
+        assert len(str(exc)) < 400
+        return
+    assert frame.map.contains_cell(cell) and heading in range(4)
+
+
 def test_a_grid_node_writes_its_metres_in_map_enu() -> None:
     grid = _frame("grid")
     assert (grid.output_frame, grid.output_convention) == ("map", "enu")
