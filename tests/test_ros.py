@@ -589,54 +589,74 @@ def _yaw(q: list[float]) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+# (frame, a cell's centre in metres, a pose 1 m off cell [5, 5, 10]'s centre facing north,
+#  the axis north is on); the expectations are written out here, not taken from the node
+FRAMES = {
+    "map": (  # ENU: x east, y north, z up
+        lambda c, s: (c[0] * s, c[1] * s, -c[2] * s + 0.0),
+        ((26.0, 24.0, -50.0), math.pi / 2),
+        1,
+    ),
+    "odom_ned": (  # NED: x north, y east, z down
+        lambda c, s: (c[1] * s, c[0] * s, c[2] * s),
+        ((24.0, 26.0, 50.0), 0.0),
+        0,
+    ),
+}
+
+
+@pytest.mark.parametrize("frame_id", sorted(FRAMES))
 def test_metric_poses_path_and_markers_in_rviz_frames(
-    rospy_client: Any, start_node: Any, listeners: Any
+    rospy_client: Any, start_node: Any, listeners: Any, frame_id: str
 ) -> None:
-    """A node in the ENU `map` frame: a pose in metres sets the vehicle's cell; ~path is
-    every plan's waypoints in metres (a nav_msgs/Path); ~markers shows the obstacles and
-    the currents the world model believes, and the charted pipeline."""
+    """A node in a metric frame (ENU `map`, NED `odom_ned`): a pose in metres sets the
+    vehicle's cell; ~path is every plan's waypoints in metres (a nav_msgs/Path); ~markers
+    shows the obstacles and the currents the world model believes, and the pipeline."""
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path as NavPath
     from std_srvs.srv import Trigger
     from visualization_msgs.msg import Marker, MarkerArray
 
     from auvplan.mission.mission import load_mission
-    from auvplan.ros.config import PoseFrame
+    from auvplan.ros.config import cell_size_of
 
-    node, plans = _started(start_node, listeners, f"_mission:={MISSION}", "_frame_id:=map")
+    node, plans = _started(start_node, listeners, f"_mission:={MISSION}", f"_frame_id:={frame_id}")
     mission = load_mission(MISSION)
-    frame = PoseFrame.of(mission, "map")
-    s = frame.cell_size_m
+    s = cell_size_of(mission)
+    to_m, ((px, py, pz), yaw_north), north_axis = FRAMES[frame_id]
+
+    def metres(cells: Any) -> list[tuple[float, float, float]]:
+        return sorted(to_m(c, s) for c in cells)
+
     paths = listeners(node.topic("path"), NavPath, _path_data)
     markers = listeners(node.topic("markers"), MarkerArray, _markers_data)
     status = listeners(node.topic("status"))
 
-    # the initial plan: its waypoints in metres, and the same as a Path in `map`
+    # the initial plan: its waypoints in metres, and the same as a Path in the frame
     _, first = plans.wait_for(lambda d: d["seq"] == 1, node=node)
-    assert first["waypoints_frame"] == "map" and first["cell_size_m"] == s
+    assert first["waypoints_frame"] == frame_id and first["cell_size_m"] == s
     cells = [st["cell"] for d in first["primitives_detail"] for st in d["steps"]]
     assert [w["cell"] for w in first["waypoints"]] == cells
-    assert [w["position"] for w in first["waypoints"]] == [
-        [c[0] * s, c[1] * s, -c[2] * s + 0.0] for c in cells
-    ]
+    assert [tuple(w["position"]) for w in first["waypoints"]] == [to_m(c, s) for c in cells]
     _, path = paths.wait_for(lambda d: _path_matches(d, first), node=node)
-    assert path["frame_id"] == "map" and len(path["poses"]) == len(cells)
+    assert path["frame_id"] == frame_id and len(path["poses"]) == len(cells)
     for pose, wp in zip(path["poses"], first["waypoints"], strict=True):
-        assert pose["frame_id"] == "map"
+        assert pose["frame_id"] == frame_id
         assert math.isclose(math.cos(_yaw(pose["orientation"]) - wp["yaw"]), 1.0)
     _, initial = markers.wait_for(lambda d: any(m["ns"] == "pipeline" for m in d["markers"]))
     assert initial["markers"][0]["action"] == Marker.DELETEALL
     (line,) = [m for m in initial["markers"] if m["ns"] == "pipeline"]
-    assert line["type"] == Marker.LINE_STRIP and line["frame_id"] == "map"
+    assert line["type"] == Marker.LINE_STRIP and line["frame_id"] == frame_id
     chart = [(5, 5, 27), (20, 5, 27), (20, 22, 27), (8, 22, 27)]  # pipeline-nominal's
-    assert line["points"] == [(x * s, y * s, -z * s) for x, y, z in chart]
+    assert line["points"] == [to_m(c, s) for c in chart]
 
-    # a pose in metres (ENU: z up, 50 m deep), facing north
+    # a pose in metres, 50 m deep, facing north
     pose = _publisher(rospy_client, node.topic("pose"), PoseStamped)
     msg = PoseStamped()
-    msg.header.frame_id = "map"
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 5 * s + 1.0, 5 * s - 1.0, -50.0
-    msg.pose.orientation.z, msg.pose.orientation.w = math.sin(math.pi / 4), math.cos(math.pi / 4)
+    msg.header.frame_id = frame_id
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = px, py, pz
+    msg.pose.orientation.z = math.sin(yaw_north / 2)
+    msg.pose.orientation.w = math.cos(yaw_north / 2)
     deadline = time.monotonic() + TIMEOUT
     while not any(d["cell"] == [5, 5, 10] for _, d in status.messages):
         if time.monotonic() > deadline:
@@ -644,7 +664,7 @@ def test_metric_poses_path_and_markers_in_rviz_frames(
         pose.publish(msg)
         time.sleep(0.3)
     _, st = status.wait_for(lambda d: d["cell"] == [5, 5, 10], node=node)
-    assert st["heading"] == "N" and st["position_m"] == [5 * s, 5 * s, -10 * s]
+    assert st["heading"] == "N" and tuple(st["position_m"]) == to_m((5, 5, 10), s)
 
     # an obstacle on the plan and a current felt: both in ~markers, and a new ~path
     perception = _publisher(rospy_client, node.topic("perception"))
@@ -656,23 +676,24 @@ def test_metric_poses_path_and_markers_in_rviz_frames(
         lambda d: any(m["ns"] == "currents" for m in d["markers"]), node=node
     )
     model = mission.new_world_model()  # what the node's world model believes now
-    model.add_blocked(tuple(c) for c in blocked)
+    model.add_blocked((c[0], c[1], c[2]) for c in blocked)
     model.feel_current((5, 5, 10), (5, 6, 10), (0, 1, 0))
     (believed,) = (c.cells for c in model.currents)
     (cubes,) = [m for m in shown["markers"] if m["ns"] == "obstacles"]
     assert cubes["type"] == Marker.CUBE_LIST and cubes["scale"] == [s, s, s]
-    assert sorted(cubes["points"]) == sorted((x * s, y * s, -z * s) for x, y, z in model.blocked)
+    assert sorted(cubes["points"]) == metres(model.blocked)
     (current,) = [m for m in shown["markers"] if m["ns"] == "currents"]
-    assert sorted(current["points"]) == sorted((x * s, y * s, -z * s) for x, y, z in believed)
+    assert sorted(current["points"]) == metres(believed)
     (arrow,) = [m for m in shown["markers"] if m["ns"] == "current_arrows"]
-    (x0, y0, z0), (x1, y1, z1) = arrow["points"]
-    assert arrow["type"] == Marker.ARROW and y1 > y0 and (x1, z1) == (x0, z0)  # north
+    a, b = arrow["points"]
+    assert arrow["type"] == Marker.ARROW and b[north_axis] > a[north_axis]  # flows north
+    assert [b[k] - a[k] for k in range(3) if k != north_axis] == [0.0, 0.0]
     rospy_client.wait_for_service(node.topic("replan"), timeout=TIMEOUT)
     answer = _call(rospy_client.ServiceProxy(node.topic("replan"), Trigger))
     assert answer.success is True
     _, plan = plans.wait_for(lambda d: d["cause"] == "replan requested", node=node)
     _, path = paths.wait_for(lambda d: _path_matches(d, plan), node=node)
     start = path["poses"][0]["position"]
-    assert max(abs(a - b) for a, b in zip(start, [5 * s, 6 * s, -10 * s], strict=True)) <= s
+    assert max(abs(a - b) for a, b in zip(start, to_m((5, 6, 10), s), strict=True)) <= s
     on_path = {tuple(w["cell"]) for w in plan["waypoints"]}
     assert not on_path & {tuple(c) for c in blocked}
