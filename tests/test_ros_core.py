@@ -8,7 +8,6 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
-from types import SimpleNamespace
 from typing import Any
 
 import pytest
@@ -159,15 +158,20 @@ def test_a_grid_node_writes_its_metres_in_map_enu() -> None:
     assert ned.yaw_of(1) == pytest.approx(math.pi / 2)  # east in NED
 
 
-def test_cell_size_comes_from_the_mission_with_a_documented_fallback() -> None:
-    with_size = SimpleNamespace(spec=SimpleNamespace(world=SimpleNamespace(cell_size_m=2.5)))
-    without = SimpleNamespace(spec=SimpleNamespace(world=SimpleNamespace()))
-    assert cell_size_of(with_size) == 2.5  # type: ignore[arg-type]
-    assert cell_size_of(without) == DEFAULT_CELL_SIZE_M  # type: ignore[arg-type]
-    mission = load_mission(MISSION)
-    frame = PoseFrame.of(mission, "map")
-    assert frame.cell_size_m == cell_size_of(mission)
-    assert frame.map.shape == (30, 30, 30)
+def test_the_map_is_the_missions_at_its_cell_size() -> None:
+    spec = load_mission(MISSION).spec
+    world = spec.world.model_copy(update={"cell_size_m": 2.0})
+    mission = Mission(spec.model_copy(update={"world": world}), "test")
+    core = AdapterCore(mission, NodeConfig(MISSION, frame_id="map"))
+    assert cell_size_of(mission) == core.frame.cell_size_m == 2.0
+    assert core.frame.map == mission.frame
+    msg = core.initial_plan()
+    assert msg.cell_size_m == 2.0
+    for wp in msg.waypoints:
+        x, y, z = wp["cell"]
+        assert wp["position"] == [2.0 * x, 2.0 * y, -2.0 * z + 0.0]
+    assert _pose(core.frame, (10.9, 11.1, -54.0), 0.0) == ((5, 6, 27), 1)
+    assert cell_size_of(load_mission(MISSION)) == DEFAULT_CELL_SIZE_M  # the schema's default
 
 
 @pytest.mark.parametrize("frame", ["", " map", "map "])

@@ -15,8 +15,9 @@ Frames (REP-103, REP-105; docs/ros.md "Frames"):
   clockwise) when the name ends in ``_ned`` (REP-105's suffix for NED frames, e.g.
   ``map_ned``, ``odom_ned``).
 
-The map is :class:`auvplan.world.frames.MapFrame` at the mission's ``world.cell_size_m``:
-cell c is centred at c · cell_size_m, and a point belongs to the cell that contains it.
+The map is the mission's :class:`auvplan.world.frames.MapFrame` (``Mission.frame``: its grid
+at ``world.cell_size_m``): cell c is centred at c · cell_size_m, and a point belongs to the
+cell that contains it.
 """
 
 from __future__ import annotations
@@ -32,7 +33,6 @@ from auvplan.errors import AuvplanError
 from auvplan.mission.mission import Mission, load_mission
 from auvplan.mission.schema import Algorithm
 from auvplan.world.frames import (
-    DEFAULT_CELL_SIZE_M,
     FrameError,
     MapFrame,
     heading_of_yaw,
@@ -112,9 +112,8 @@ def configured_mission(config: NodeConfig) -> Mission:
 
 
 def cell_size_of(mission: Mission) -> float:
-    """The mission's ``world.cell_size_m``; frames.DEFAULT_CELL_SIZE_M (5 m) for a schema
-    without the field."""
-    return float(getattr(mission.spec.world, "cell_size_m", DEFAULT_CELL_SIZE_M))
+    """The side of the mission's map cells in metres (``world.cell_size_m``)."""
+    return mission.frame.cell_size_m
 
 
 def convention_of(frame_id: str) -> Convention:
@@ -138,8 +137,9 @@ class PoseFrame:
 
     @classmethod
     def of(cls, mission: Mission, frame_id: str = DEFAULT_FRAME_ID) -> PoseFrame:
-        grid = mission.grid
-        return cls(frame_id, MapFrame(cell_size_of(mission), (grid.nx, grid.ny, grid.nz)))
+        """The node's frame over the mission's map (``Mission.frame``: its grid at
+        ``world.cell_size_m``)."""
+        return cls(frame_id, mission.frame)
 
     @property
     def convention(self) -> Convention:
