@@ -112,7 +112,9 @@ def test_timeline_counts_times_and_frames(scenario: str) -> None:
     assert [s.values["battery_wh"] for s in statuses[1:]] == [
         r.battery_wh for r in log.step_records
     ]
-    assert [s.values["depth_m"] for s in statuses] == [float(c[2]) for c in log.trajectory]
+    assert [s.values["depth_m"] for s in statuses] == [
+        float(c[2]) * p.cell_size_m for c in log.trajectory
+    ]
 
     plans = tl.of(PlanPath)
     assert len(plans) == 1 + _later_plans(log)
@@ -184,7 +186,7 @@ def test_camera_view_goes_when_the_camera_fails() -> None:
     assert [e.id for e in layer[1].entities] == ["vehicle"] and layer[1].deleted == ("camera",)
     camera = layer[0].entities[1]
     assert camera.frame == "vehicle" and camera.triangles
-    reach = 6.0  # the scenario's camera range, in cells of 1 m
+    reach = 6.0 * 5.0  # the scenario's camera range, 6 cells of world.cell_size_m = 5 m
     far = max(math.hypot(p[0], p[1]) for p in camera.triangles[0].points)
     assert far == pytest.approx(reach)
 

@@ -12,6 +12,7 @@ from auvplan.export.scene import SceneParams
 from auvplan.mission.mission import load_mission
 from auvplan.sim.log import RunLog
 from auvplan.sim.runner import run_mission
+from auvplan.world.frames import DEFAULT_CELL_SIZE_M
 
 
 @functools.cache
@@ -24,8 +25,9 @@ def params(scenario: str) -> SceneParams:
     return SceneParams.from_mission(load_mission(scenario))
 
 
-def position(cell: Any, cell_size: float = 1.0) -> tuple[float, float, float]:
-    """A cell's centre in the world frame: x east, y north, z up = -depth."""
+def position(cell: Any, cell_size: float = DEFAULT_CELL_SIZE_M) -> tuple[float, float, float]:
+    """A cell's centre in the world frame: x east, y north, z up = -depth; by default at
+    the map's default cell size (world.cell_size_m, 5 m), which every bundled scenario has."""
     return (cell[0] * cell_size, cell[1] * cell_size, -cell[2] * cell_size)
 
 

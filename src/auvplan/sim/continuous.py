@@ -32,7 +32,12 @@ nominal next cell) and the target yaw ψ* (the expected heading's, else the head
   with ψ*;
 * backward, up, down, turn, hover: station keeping on p* (x, y), the depth loop on p*'s
   depth and the heading loop on ψ* (a turn holds its position; up and down hold x, y;
-  backward moves astern with the heading held).
+  backward moves astern with the heading held). The way up of surface and
+  emergencySurface is the surfacing guidance's one cell a step, flown the same way: full
+  up-thrust (``Autopilot.surface``) was tried and is worse here: it climbs the 5 m cell
+  no sooner within the step (the guidance asks one cell a step; a step that climbs two
+  cells leaves the guidance's path), costs 5.0 Wh a step against the depth loop's 3.85 Wh,
+  and drifts sideways without station keeping.
 
 A manoeuvre that reaches its target early holds station there for the rest of the step,
 so every step lasts Δt of simulated time and the run log's ``duration_s`` is steps · Δt.
