@@ -409,3 +409,18 @@ def test_the_cli_overrides_the_dynamics(tmp_path: Path) -> None:
     assert d["dynamics"] == "continuous" and d["duration_s"] == d["steps"] * 10.0
     bad = CliRunner().invoke(app, ["run", "pipeline-nominal", "--dynamics", "wet"])
     assert bad.exit_code == 2
+
+
+def test_the_schema_imports_the_continuous_packages_only_when_a_file_uses_them() -> None:
+    """vehicle.dynamics / controllers and world.ocean are validated by their packages'
+    models, imported on first use: loading the schema stays light (`auvplan schema`)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, auvplan.mission.mission; "
+        "print([m for m in ('numba', 'scipy', 'auvplan.dynamics', 'auvplan.ocean') "
+        "if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
