@@ -64,7 +64,8 @@ i.e. the vehicle ended within half a cell of the line, its progress did not stal
 than half a cell short of the target, and it faces the planned heading; otherwise the
 step is a deviation.
 
-The current felt. The vehicle's navigation (auvplan.sensors.Navigation, seeded) fixes the
+The current felt. The vehicle's navigation (auvplan.sensors.Navigation, seeded from the
+mission's seed; exact fixes, σ = 0, as no mission key sets its noise yet) fixes the
 position at the end of each step; its through-water velocity over the step is what its
 dynamics model predicts (here the truth's velocity relative to the water, as a DVL's water
 track would measure it). The current observer (world/current_observer.py) takes each fix
