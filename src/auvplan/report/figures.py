@@ -13,9 +13,11 @@ shows where a path goes round a current or an obstacle, which a 3D projection ca
 5.5: 50 % and 25 %; or a mission without and with the replanner); `plot_energy` draws the
 battery over the steps.
 
-Only the :class:`~auvplan.sim.log.RunLog` is read. matplotlib is imported inside the
-functions and used through :class:`matplotlib.figure.Figure` with the Agg canvas, never
-pyplot, so no global backend is switched and no window opens.
+Only the :class:`~auvplan.sim.log.RunLog` is read: the geometry through its scene
+description (:func:`auvplan.report.scene.build_scene`), which the HTML report and the
+Foxglove export draw too; the axes are in the scene's unit (cells, or metres). matplotlib
+is imported inside the functions and used through :class:`matplotlib.figure.Figure` with
+the Agg canvas, never pyplot, so no global backend is switched and no window opens.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from auvplan.report import atomic_path
-from auvplan.sim.log import Cell, RunLog
+from auvplan.report.scene import Box, Scene, Vec3, build_scene
+from auvplan.sim.log import RunLog
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -72,27 +75,33 @@ def run_heading(log: RunLog, title: str | None = None) -> tuple[str, str]:
 
 
 def plot_run(
-    log: RunLog, path: str | Path, title: str | None = None, top_view: bool = False
+    log: RunLog,
+    path: str | Path,
+    title: str | None = None,
+    top_view: bool = False,
+    scene: Scene | None = None,
 ) -> Path:
     """Write the 3D state-evolution figure of one run to `path` (PNG). Returns the path.
 
-    `top_view`: draw a plan view (x-y) beside the 3D view.
+    `top_view`: draw a plan view (x-y) beside the 3D view. `scene`: the scene to draw
+    (default: ``build_scene(log)``; e.g. the same in metres, ``.to_metres(cell_size_m)``).
     """
     fig = _new_figure((14.5, 7.2) if top_view else (8.6, 7.4))
     head, stats = run_heading(log, title)
+    scene = build_scene(log) if scene is None else scene
     if top_view:
         gs = fig.add_gridspec(1, 2, width_ratios=(1.25, 1.0), wspace=0.08)
         ax = fig.add_subplot(gs[0, 0], projection="3d")
-        handles = _draw_run(ax, log, 3)
+        handles = _draw_scene(ax, scene, 3)
         plan = fig.add_subplot(gs[0, 1])
-        for label, hnd in _draw_run(plan, log, 2).items():
+        for label, hnd in _draw_scene(plan, scene, 2).items():
             handles.setdefault(label, hnd)
         plan.set_title("plan view (from above)", fontsize=10)
         fig.suptitle(f"{head}\n{stats}", fontsize=12)
         _legend(fig, handles, ncol=min(len(handles), 7))
     else:
         ax = fig.add_subplot(1, 1, 1, projection="3d")
-        handles = _draw_run(ax, log, 3)
+        handles = _draw_scene(ax, scene, 3)
         ax.set_title(f"{head}\n{stats}", fontsize=11)
         _legend(fig, handles, ncol=4)
     return _save(fig, path)
@@ -121,14 +130,15 @@ def plot_side_by_side(
     )
     handles: dict[str, Any] = {}
     for i, (log, name) in enumerate(zip(logs, names, strict=True)):
+        scene = build_scene(log)
         ax = fig.add_subplot(gs[0, i], projection="3d")
-        for label, hnd in _draw_run(ax, log, 3).items():
+        for label, hnd in _draw_scene(ax, scene, 3).items():
             handles.setdefault(label, hnd)
         head, stats = run_heading(log, name)
         ax.set_title(f"{head}\n{stats}", fontsize=11)
         if top_view:
             plan = fig.add_subplot(gs[1, i])
-            for label, hnd in _draw_run(plan, log, 2).items():
+            for label, hnd in _draw_scene(plan, scene, 2).items():
                 handles.setdefault(label, hnd)
             plan.set_title("plan view (from above)", fontsize=10)
     _legend(fig, handles, ncol=min(len(handles), 6))
@@ -234,35 +244,32 @@ def _text(
     ax.text(*pos, s, **kw)
 
 
-def _unique_xy(cells: Sequence[Sequence[int]]) -> list[tuple[int, int]]:
-    return sorted({(c[0], c[1]) for c in cells})
+def _unique_xy(points: Sequence[Vec3]) -> list[tuple[float, float, float]]:
+    """The points seen from above: one per (x, y), at depth 0."""
+    return [(x, y, 0.0) for x, y in sorted({(p[0], p[1]) for p in points})]
 
 
-def _draw_run(ax: Any, log: RunLog, dims: int = 3) -> dict[str, Any]:
-    """Draw one run into a 3D axes (dims 3) or a plan-view axes (dims 2); return the
-    legend handles by label."""
+def _draw_scene(ax: Any, scene: Scene, dims: int = 3) -> dict[str, Any]:
+    """Draw a scene description (report/scene.py) into a 3D axes (dims 3) or a plan-view
+    axes (dims 2); return the legend handles by label."""
     h: dict[str, Any] = {}
-    size = log.world_size()
-    scene = log.scene
+    p = scene.pitch
     if dims == 3:
         ax.computed_zorder = False  # draw in the zorder given: the vehicle's path on top
-    if scene is not None:
-        _draw_pipeline(ax, scene.pipeline, dims, h)
-        _draw_currents(ax, scene.currents, dims, h)
-        _draw_obstacles(ax, scene.obstacles, dims, size, h)
-        if scene.area is not None:
-            _draw_area(ax, scene.area[0], scene.area[1], dims, h)
-    _draw_whale(ax, log, dims, h)
-    _draw_belief(ax, log, dims, h)
-    _draw_vehicle(ax, log, dims, h)
-    _draw_replans(ax, log, dims, h)
-    _draw_faults(ax, log, dims, h)
-    em = log.emergency_step()
-    c = log.cell_at(em) if em is not None else None
-    if c is not None:
+    _draw_pipeline(ax, scene.pipeline, dims, h)
+    _draw_currents(ax, scene, dims, h)
+    _draw_obstacles(ax, scene, dims, h)
+    if scene.area is not None:
+        _draw_area(ax, scene.area, dims, h)
+    _draw_whale(ax, scene, dims, h)
+    _draw_belief(ax, scene, dims, h)
+    _draw_vehicle(ax, scene, dims, h)
+    _draw_replans(ax, scene, dims, h)
+    _draw_faults(ax, scene, dims, h)
+    if scene.emergency is not None:
         h["emergency surface"] = _scatter(
             ax,
-            [c],
+            [scene.emergency.point],
             dims,
             marker="^",
             s=170,
@@ -271,32 +278,34 @@ def _draw_run(ax: Any, log: RunLog, dims: int = 3) -> dict[str, Any]:
             linewidths=0.8,
             zorder=9,
         )
-    if dims == 3:
-        ax.set_xlim(0, size[0] - 1)
-        ax.set_ylim(0, size[1] - 1)
-        ax.set_zlim(0, size[2] - 1)
+    w = scene.world
+    unit = scene.unit_label
+    if dims == 3:  # from the first cell's centre to the last's
+        ax.set_xlim(w.lo[0] + p / 2, w.hi[0] - p / 2)
+        ax.set_ylim(w.lo[1] + p / 2, w.hi[1] - p / 2)
+        ax.set_zlim(w.lo[2] + p / 2, w.hi[2] - p / 2)
         ax.invert_zaxis()
-        ax.set_zlabel("depth (cells)")
+        ax.set_zlabel(f"depth ({unit})")
         ax.view_init(elev=ELEV, azim=AZIM)
         ax.set_box_aspect(None, zoom=0.95)
     else:
-        ax.set_xlim(-0.5, size[0] - 0.5)
-        ax.set_ylim(-0.5, size[1] - 0.5)
+        ax.set_xlim(w.lo[0], w.hi[0])
+        ax.set_ylim(w.lo[1], w.hi[1])
         ax.set_aspect("equal")
         ax.grid(True, alpha=0.25)
-    ax.set_xlabel("x (cells)")
-    ax.set_ylabel("y (cells)")
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
     ax.tick_params(labelsize=8)
     return h
 
 
-def _draw_pipeline(ax: Any, cells: Sequence[Cell], dims: int, h: dict[str, Any]) -> None:
-    if not cells:
+def _draw_pipeline(ax: Any, points: Sequence[Vec3], dims: int, h: dict[str, Any]) -> None:
+    if not points:
         return
     # a wide band, so that it stays visible under a vehicle path that tracks it exactly
     h["pipeline"] = _line(
         ax,
-        cells,
+        points,
         dims,
         color=PIPELINE,
         linewidth=7.0,
@@ -306,20 +315,14 @@ def _draw_pipeline(ax: Any, cells: Sequence[Cell], dims: int, h: dict[str, Any])
     )
 
 
-def _draw_currents(
-    ax: Any, currents: Sequence[dict[str, Any]], dims: int, h: dict[str, Any]
-) -> None:
-    for cur in currents:
-        lo, hi = cur["lo"], cur["hi"]
-        _draw_box(ax, lo, hi, dims, face=CURRENT, alpha=0.08 if dims == 3 else 0.12)
-        cells: list[Sequence[int]] = [
-            (x, y, z)
-            for x in range(lo[0], hi[0] + 1)
-            for y in range(lo[1], hi[1] + 1)
-            for z in range(lo[2], hi[2] + 1)
-        ]
+def _draw_currents(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
+    p = scene.pitch
+    for cur in scene.currents:
+        box = cur.box
+        _draw_box(ax, box, dims, face=CURRENT, alpha=0.08 if dims == 3 else 0.12)
+        cells = box.cell_centres(p)
         if dims == 2:
-            cells = [(x, y, 0) for x, y in _unique_xy(cells)]
+            cells = _unique_xy(cells)
         stride = max(1, math.ceil(len(cells) / MAX_CURRENT_MARKERS))
         h["sea current"] = _scatter(
             ax,
@@ -331,11 +334,12 @@ def _draw_currents(
             alpha=0.35 if dims == 3 else 0.5,
             zorder=1,
         )
-        d = list(cur.get("direction") or (0, 0, 0))
-        label = f"{cur.get('name', 'current')} (strength {cur.get('strength', '?')})"
-        centre = [(lo[i] + hi[i]) / 2.0 for i in range(3)]
+        d = cur.direction
+        strength = "?" if cur.strength is None else f"{cur.strength:g}"
+        label = f"{cur.name} (strength {strength})"
+        centre, size = box.centre, box.size
         if dims == 3 and any(d):
-            extent = max(2.0, max((hi[i] - lo[i]) * abs(d[i]) for i in range(3)) + 2.0)
+            extent = max(2 * p, max((size[i] - p) * abs(d[i]) for i in range(3)) + 2 * p)
             tail = [centre[i] - d[i] * extent / 2.0 for i in range(3)]
             ax.quiver(
                 tail[0],
@@ -350,10 +354,10 @@ def _draw_currents(
                 arrow_length_ratio=0.35,
                 zorder=8,
             )
-            ax.text(centre[0], centre[1], lo[2] - 1.5, label, color="darkgreen", fontsize=8)
+            ax.text(centre[0], centre[1], box.lo[2] - p, label, color="darkgreen", fontsize=8)
         elif dims == 2:
             if d[0] or d[1]:
-                extent = max(2.0, max((hi[i] - lo[i]) * abs(d[i]) for i in range(2)) + 1.0)
+                extent = max(2 * p, max((size[i] - p) * abs(d[i]) for i in range(2)) + p)
                 tail = [centre[i] - d[i] * extent / 2.0 for i in range(2)]
                 head = [centre[i] + d[i] * extent / 2.0 for i in range(2)]
                 ax.annotate(
@@ -363,11 +367,11 @@ def _draw_currents(
                     zorder=8,
                     arrowprops={"arrowstyle": "-|>", "color": "darkgreen", "lw": 2.2},
                 )
-            else:
+            elif d[2]:
                 label += ", " + ("down" if d[2] > 0 else "up")
             ax.text(
-                lo[0] - 0.3,
-                hi[1] + 0.2,
+                box.lo[0] + 0.2 * p,
+                box.hi[1] - 0.3 * p,
                 label,
                 color="darkgreen",
                 fontsize=8,
@@ -377,12 +381,12 @@ def _draw_currents(
             )
 
 
-def _draw_obstacles(
-    ax: Any, cells: Sequence[Cell], dims: int, size: Cell, h: dict[str, Any]
-) -> None:
+def _draw_obstacles(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
+    cells = scene.blocked
     if not cells:
         return
-    pts: Sequence[Sequence[int]] = cells if dims == 3 else _unique_xy(cells)
+    p = scene.pitch
+    pts: Sequence[Vec3] = cells if dims == 3 else _unique_xy(cells)
     h["obstacle"] = _scatter(
         ax,
         pts,
@@ -397,13 +401,14 @@ def _draw_obstacles(
     )
     if dims == 2:  # the plan view hides depth: say at which depths the obstacles are
         z = [c[2] for c in cells]
-        where = f"depth {min(z)}" if min(z) == max(z) else f"depth {min(z)}-{max(z)}"
+        where = f"depth {min(z):g}" if min(z) == max(z) else f"depth {min(z):g}-{max(z):g}"
         x_hi, x_lo = max(c[0] for c in cells), min(c[0] for c in cells)
         y_hi = max(c[1] for c in cells)
-        right = x_hi < 0.6 * size[0]  # the label on the side with more room
+        w = scene.world
+        right = x_hi - (w.lo[0] + p / 2) < 0.6 * w.size[0]  # the label where there is room
         ax.text(
-            x_hi + 0.8 if right else x_lo - 0.8,
-            y_hi + 0.3,
+            x_hi + 0.8 * p if right else x_lo - 0.8 * p,
+            y_hi + 0.3 * p,
             f"obstacles, {where}",
             color=OBSTACLE,
             fontsize=8,
@@ -412,22 +417,14 @@ def _draw_obstacles(
         )
 
 
-def _draw_whale(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
-    path: list[Sequence[int]] = []
-    if log.whale is not None and log.whale.get("whale_path"):
-        path = [c for c in log.whale["whale_path"] if c is not None and len(c) == 3]
-    if not path:
-        path = [r.whale_cell for r in log.step_records if r.whale_cell is not None]
-    if not path:
+def _draw_whale(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
+    if scene.whale is None:
         return
-    cells: list[Sequence[int]] = []
-    for c in path:  # a slow whale stays in a cell for several steps: one circle per visit
-        if not cells or tuple(cells[-1]) != tuple(c):
-            cells.append(c)
-    _line(ax, cells, dims, color=WHALE, linewidth=0.8, alpha=0.5, zorder=2)
+    visits = scene.whale.visits()  # one circle per visit of a place
+    _line(ax, visits, dims, color=WHALE, linewidth=0.8, alpha=0.5, zorder=2)
     h["whale"] = _scatter(
         ax,
-        cells,
+        visits,
         dims,
         marker="o",
         s=28,
@@ -436,9 +433,7 @@ def _draw_whale(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
         linewidths=1.1,
         zorder=4,
     )
-    seen = sorted(
-        {r.whale_cell for r in log.step_records if r.whale_perceived and r.whale_cell is not None}
-    )
+    seen = sorted({p for _, p in scene.whale.sightings()})
     if seen:
         h["whale perceived"] = _scatter(
             ax,
@@ -452,29 +447,32 @@ def _draw_whale(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
         )
 
 
-def _draw_belief(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
+def _draw_belief(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
     """The belief tracker's particle cloud (its logged samples) and the belief's mean."""
-    trace = (log.whale or {}).get("belief") or []
-    if not trace:
+    if not scene.belief:
         return
-    cloud = [p for b in trace for p in b.get("particles", [])]
+    cloud = [p for b in scene.belief for p in b.particles]
     if cloud:
         h["belief (particles)"] = _scatter(
             ax, cloud, dims, marker=".", s=3, color=BELIEF, alpha=0.25, zorder=1
         )
-    mean = [b["mean"] for b in trace]
-    h["belief mean"] = _line(ax, mean, dims, color=BELIEF, linewidth=1.0, linestyle=":", zorder=3)
+    mean = [b.mean for b in scene.belief if b.mean is not None]
+    if mean:
+        h["belief mean"] = _line(
+            ax, mean, dims, color=BELIEF, linewidth=1.0, linestyle=":", zorder=3
+        )
 
 
 def plot_belief_spread(log: RunLog, path: str | Path, title: str | None = None) -> Path:
-    """Write the belief's spread (RMS distance of the particles from their mean, cells)
+    """Write the belief's spread (RMS distance of the particles from their mean)
     against the step, with the steps the camera detected the whale and the spread limit."""
-    trace = (log.whale or {}).get("belief") or []
+    scene = build_scene(log)
+    trace = [b for b in scene.belief if b.spread is not None]
     fig = _new_figure((8.0, 3.8))
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(
-        [b["step"] for b in trace],
-        [b["spread"] for b in trace],
+        [b.step for b in trace],
+        [b.spread for b in trace],
         color=BELIEF,
         linewidth=1.6,
         label="belief spread",
@@ -491,15 +489,15 @@ def plot_belief_spread(log: RunLog, path: str | Path, title: str | None = None) 
     head, stats = run_heading(log, title)
     ax.set_title(f"{head}: whale belief\n{stats}", fontsize=11)
     ax.set_xlabel("step")
-    ax.set_ylabel("spread (cells)")
+    ax.set_ylabel(f"spread ({scene.unit_label})")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
 
 
-def _draw_vehicle(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
-    traj = list(log.trajectory)
+def _draw_vehicle(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
+    traj = scene.vehicle.points
     if not traj:
         return
     h["vehicle path"] = _line(
@@ -538,10 +536,9 @@ def _draw_vehicle(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
     )
 
 
-def _draw_replans(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
-    replans = log.replans
-    cells = [log.cell_at(r.step) for r in replans]
-    pts = [c for c in cells if c is not None]
+def _draw_replans(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
+    replans = scene.replans
+    pts = [r.point for r in replans if r.point is not None]
     if not pts:
         return
     h["replan"] = _scatter(
@@ -557,18 +554,19 @@ def _draw_replans(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
     )
     # number them; when there are many, label only some, and one label per place
     every = max(1, math.ceil(len(replans) / MAX_REPLAN_LABELS))
-    labelled: dict[tuple[int, ...], list[str]] = {}
-    for i, c in enumerate(cells, start=1):
-        if c is None:
+    labelled: dict[tuple[float, ...], list[str]] = {}
+    for r in replans:
+        if r.point is None:
             continue
-        if (i - 1) % every == 0 or i == len(replans):
-            labelled.setdefault(tuple(c[:dims]), []).append(str(i))
+        if (r.number - 1) % every == 0 or r.number == len(replans):
+            labelled.setdefault(tuple(r.point[:dims]), []).append(str(r.number))
+    p = scene.pitch
     for place, nums in labelled.items():
         _text(
             ax,
             place,
             dims,
-            (0.4, 0.4, -0.8),
+            (0.4 * p, 0.4 * p, -0.8 * p),
             ",".join(nums),
             color=REPLAN,
             fontsize=8,
@@ -577,89 +575,62 @@ def _draw_replans(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
         )
 
 
-def _draw_faults(ax: Any, log: RunLog, dims: int, h: dict[str, Any]) -> None:
-    pts: list[Cell] = []
-    for e in log.events:
-        if e.kind == "perception":
-            continue
-        c = log.cell_at(e.step)
-        if c is None or c in pts:
-            continue
-        pts.append(c)
+def _draw_faults(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
+    if not scene.events:
+        return
+    p = scene.pitch
+    for place in scene.events:  # several at one place: one label
         _text(
             ax,
-            c,
+            place.point,
             dims,
-            (0.6, -0.9, 1.6),
-            e.kind.replace("_", " "),
+            (0.6 * p, -0.9 * p, 1.6 * p),
+            place.label,
             color=FAULT,
             fontsize=8,
             zorder=11,
         )
-    if pts:
-        h["fault / event"] = _scatter(
-            ax,
-            pts,
-            dims,
-            marker="X",
-            s=110,
-            color="white",
-            edgecolors=FAULT,
-            linewidths=1.2,
-            zorder=9,
-        )
+    h["fault / event"] = _scatter(
+        ax,
+        [place.point for place in scene.events],
+        dims,
+        marker="X",
+        s=110,
+        color="white",
+        edgecolors=FAULT,
+        linewidths=1.2,
+        zorder=9,
+    )
 
 
-def _box_corners(lo: Sequence[int], hi: Sequence[int]) -> list[tuple[float, float, float]]:
-    # the outer faces of the cells: half a cell beyond the cell centres
-    a = [lo[i] - 0.5 for i in range(3)]
-    b = [hi[i] + 0.5 for i in range(3)]
-    return [(x, y, z) for x in (a[0], b[0]) for y in (a[1], b[1]) for z in (a[2], b[2])]
-
-
-_EDGES = [
-    (0, 1),
-    (0, 2),
-    (0, 4),
-    (1, 3),
-    (1, 5),
-    (2, 3),
-    (2, 6),
-    (3, 7),
-    (4, 5),
-    (4, 6),
-    (5, 7),
-    (6, 7),
-]
+_EDGES = [(a, a | bit) for a in range(8) for bit in (1, 2, 4) if not a & bit]
 _FACES = [(0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5)]
 
 
-def _draw_area(ax: Any, lo: Sequence[int], hi: Sequence[int], dims: int, h: dict[str, Any]) -> None:
+def _draw_area(ax: Any, box: Box, dims: int, h: dict[str, Any]) -> None:
     style = {"color": "black", "linestyle": "--", "linewidth": 0.9, "alpha": 0.6, "zorder": 1}
     if dims == 2:
-        x0, y0, x1, y1 = lo[0] - 0.5, lo[1] - 0.5, hi[0] + 0.5, hi[1] + 0.5
+        (x0, y0, _), (x1, y1, _) = box.lo, box.hi
         h["mission area"] = _line(
             ax, [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], 2, **style
         )
         return
-    corners = _box_corners(lo, hi)
+    corners = box.corners()
     line = None
     for i, j in _EDGES:
         line = _line(ax, [corners[i], corners[j]], 3, **style)
     h["mission area"] = line
 
 
-def _draw_box(
-    ax: Any, lo: Sequence[int], hi: Sequence[int], dims: int, face: str, alpha: float
-) -> None:
+def _draw_box(ax: Any, box: Box, dims: int, face: str, alpha: float) -> None:
     if dims == 2:
         from matplotlib.patches import Rectangle
 
         ax.add_patch(
             Rectangle(
-                (lo[0] - 0.5, lo[1] - 0.5),
-                hi[0] - lo[0] + 1,
-                hi[1] - lo[1] + 1,
+                (box.lo[0], box.lo[1]),
+                box.size[0],
+                box.size[1],
                 facecolor=face,
                 edgecolor=face,
                 alpha=alpha,
@@ -670,7 +641,7 @@ def _draw_box(
         return
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    corners = _box_corners(lo, hi)
+    corners = box.corners()
     faces = [[corners[k] for k in f] for f in _FACES]
     ax.add_collection3d(
         Poly3DCollection(faces, facecolors=face, edgecolors=face, linewidths=0.6, alpha=alpha)
