@@ -46,6 +46,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 
+from auvplan.report import scene as neutral
 from auvplan.sim.log import Cell, ReplanRecord, RunLog, StepRecord
 
 __all__ = [
@@ -377,6 +378,9 @@ class _Builder:
         self.records = self.records[: max(0, n - 1)]
         scene = log.scene
         self.start_heading = scene.start_heading if scene is not None else "E"
+        # the scene's geometry, as the figures and the HTML report draw it
+        self.neutral = neutral.build_scene(log)
+        self.k = self.c if self.neutral.unit == "cell" else 1.0  # metres per scene unit
 
     # -------------------------------------------------------------- basics
     def t(self, step: int) -> int:
@@ -394,12 +398,21 @@ class _Builder:
     def pose(self, index: int) -> Pose:
         return Pose(self.at(self.cells[index]), _YAW.get(self.heading(index).upper(), 0.0))
 
-    def box(self, lo: Sequence[int], hi: Sequence[int], colour: RGBA) -> Box:
-        """The box covering cells lo..hi (inclusive): half a cell beyond their centres."""
-        a, b = self.at(lo), self.at(hi)
+    def put(self, p: Sequence[float]) -> Vec3:
+        """A point of the scene description (its unit, z down) in metres, z up."""
+        k = self.k
+        return (float(p[0]) * k, float(p[1]) * k, 0.0 - float(p[2]) * k)
+
+    def box(self, box: neutral.Box, colour: RGBA) -> Box:
+        """A box of the scene description in metres, z up."""
+        a, b = self.put(box.lo), self.put(box.hi)
         centre = tuple((a[i] + b[i]) / 2 for i in range(3))
-        size = tuple(abs(b[i] - a[i]) + self.c for i in range(3))
+        size = tuple(abs(b[i] - a[i]) for i in range(3))
         return Box(centre, size, colour)  # type: ignore[arg-type]
+
+    def cell_box(self, centre: Sequence[float], colour: RGBA) -> Box:
+        """The box of one map cell around its centre (a point of the scene description)."""
+        return self.box(neutral.Box.of_cells(centre, centre, self.neutral.pitch), colour)
 
     # -------------------------------------------------------------- poses, status
     def poses(self) -> list[VehiclePose]:
@@ -542,12 +555,10 @@ class _Builder:
         return [*self.world_layer(), *self.vehicle_layer(), *self.whale_layer()]
 
     def world_layer(self) -> list[SceneChange]:
-        scene = self.log.scene
-        if scene is None:
-            return [SceneChange(0, 0, "world", ())]
+        s = self.neutral
         by_step: dict[int, list[Entity]] = {0: []}
-        if scene.pipeline:
-            pts = tuple(self.at(c) for c in scene.pipeline)
+        if s.pipeline:
+            pts = tuple(self.put(p) for p in s.pipeline)
             width = 0.4 * self.c
             by_step[0].append(
                 Entity(
@@ -558,29 +569,12 @@ class _Builder:
                     info=(("cells", str(len(pts))),),
                 )
             )
-        covered: set[Cell] = set()
-        for i, ob in enumerate(scene.obstacle_boxes):
-            step = ob.get("step")
-            ent, cells = self.obstacle(i, ob)
-            covered |= cells
-            by_step.setdefault(0 if step is None else int(step), []).append(ent)
-        loose = sorted(_as_cell(c) for c in scene.obstacles if _as_cell(c) not in covered)
-        if loose:
-            colour = COLOURS["obstacle"]
-            by_step[0].append(
-                Entity(
-                    "obstacle/cells",
-                    WORLD_FRAME,
-                    "obstacle",
-                    boxes=tuple(self.box(c, c, colour) for c in loose),
-                    info=(("cells", str(len(loose))),),
-                )
-            )
-        for i, cur in enumerate(scene.currents):
-            step = cur.get("step")
-            by_step.setdefault(0 if step is None else int(step), []).append(self.current(i, cur))
-        if scene.area is not None:
-            by_step[0].append(self.area(scene.area[0], scene.area[1]))
+        for ob in s.obstacles:
+            by_step.setdefault(0 if ob.step is None else ob.step, []).append(self.obstacle(ob))
+        for i, cur in enumerate(s.currents):
+            by_step.setdefault(0 if cur.step is None else cur.step, []).append(self.current(i, cur))
+        if s.area is not None:
+            by_step[0].append(self.area(s.area))
         out: list[SceneChange] = []
         present: list[Entity] = []
         for step in sorted(by_step):
@@ -588,61 +582,54 @@ class _Builder:
             out.append(SceneChange(self.t(step), step, "world", tuple(present)))
         return out
 
-    def obstacle(self, i: int, ob: Mapping[str, Any]) -> tuple[Entity, set[Cell]]:
-        lo, hi = [int(v) for v in ob["lo"]], [int(v) for v in ob["hi"]]
-        excepted = {_as_cell(c) for c in ob.get("except") or ()}
-        step = ob.get("step")
-        colour = COLOURS["obstacle" if step is None else "obstacle_new"]
-        cells: set[Cell] = {
-            (x, y, z)
-            for x in range(lo[0], hi[0] + 1)
-            for y in range(lo[1], hi[1] + 1)
-            for z in range(lo[2], hi[2] + 1)
-        }
-        cells -= excepted
-        if any(all(lo[a] <= c[a] <= hi[a] for a in range(3)) for c in excepted):
-            boxes = tuple(self.box(c, c, colour) for c in sorted(cells))
+    def obstacle(self, ob: neutral.Obstacle) -> Entity:
+        colour = COLOURS["obstacle" if ob.step is None else "obstacle_new"]
+        if ob.whole:
+            boxes: tuple[Box, ...] = (self.box(ob.extent, colour),)
         else:
-            boxes = (self.box(lo, hi, colour),)
-        info = (
-            ("lo", str(lo)),
-            ("hi", str(hi)),
-            ("appeared", "charted" if step is None else f"step {step}"),
-        )
-        return Entity(f"obstacle/{i}", WORLD_FRAME, "obstacle", boxes=boxes, info=info), cells
+            boxes = tuple(self.cell_box(c, colour) for c in sorted(ob.cells))
+        if ob.key == "obstacle/cells":  # blocked cells that no declared box covers
+            info: tuple[tuple[str, str], ...] = (("cells", str(len(ob.cells))),)
+        else:
+            p = self.neutral.pitch
+            info = (
+                ("lo", _nums(ob.extent.first_cell(p))),
+                ("hi", _nums(ob.extent.last_cell(p))),
+                ("appeared", "charted" if ob.step is None else f"step {ob.step}"),
+            )
+        return Entity(ob.key, WORLD_FRAME, "obstacle", boxes=boxes, info=info)
 
-    def current(self, i: int, cur: Mapping[str, Any]) -> Entity:
-        lo, hi = [int(v) for v in cur["lo"]], [int(v) for v in cur["hi"]]
-        d = [float(v) for v in cur.get("direction") or (0, 0, 0)]
-        strength = float(cur.get("strength", 1.0))
+    def current(self, i: int, cur: neutral.Current) -> Entity:
+        d = cur.direction
+        strength = 1.0 if cur.strength is None else cur.strength
         direction = _unit((d[0], d[1], -d[2]))  # depth down -> z up
         arrows: list[Arrow] = []
+        p = self.neutral.pitch
         if direction != (0.0, 0.0, 0.0):
             length = self.c * (0.6 + 1.4 * min(1.0, max(0.0, strength)))
-            for cell in _lattice(lo, hi, 3):
-                centre = self.at(cell)
+            for point in _lattice(cur.box, p, 3):
+                centre = self.put(point)
                 tail = _add(centre, _scale(direction, -length / 2))
                 arrows.append(Arrow(tail, direction, length, COLOURS["current_arrow"]))
-        name = str(cur.get("name") or f"current {i}")
-        top = self.at((0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2] - 1.5))
-        step = cur.get("step")
+        (cx, cy, _), lo = cur.box.centre, cur.box.first_cell(p)
+        top = self.put((cx, cy, lo[2] - 1.5 * p))
         return Entity(
             f"current/{i}",
             WORLD_FRAME,
             "current",
-            boxes=(self.box(lo, hi, COLOURS["current"]),),
+            boxes=(self.box(cur.box, COLOURS["current"]),),
             arrows=tuple(arrows),
-            texts=(Text(top, f"{name} (strength {strength:g})", 0.8 * self.c),),
+            texts=(Text(top, f"{cur.name} (strength {strength:g})", 0.8 * self.c),),
             info=(
-                ("name", name),
-                ("direction", str([int(v) if v == int(v) else v for v in d])),
+                ("name", cur.name),
+                ("direction", _nums(d)),
                 ("strength", f"{strength:g}"),
-                ("appeared", "from the start" if step is None else f"step {step}"),
+                ("appeared", "from the start" if cur.step is None else f"step {cur.step}"),
             ),
         )
 
-    def area(self, lo: Sequence[int], hi: Sequence[int]) -> Entity:
-        b = self.box(lo, hi, COLOURS["area"])
+    def area(self, area: neutral.Box) -> Entity:
+        b = self.box(area, COLOURS["area"])
         (cx, cy, cz), (sx, sy, sz) = b.centre, b.size
         corners = [
             (cx + dx * sx / 2, cy + dy * sy / 2, cz + dz * sz / 2)
@@ -656,7 +643,8 @@ class _Builder:
                 if not a & bit:
                     pts += [corners[a], corners[a | bit]]
         line = Line(tuple(pts), COLOURS["area"], 0.08 * self.c, segments=True)
-        info = (("lo", str(list(lo))), ("hi", str(list(hi))))
+        p = self.neutral.pitch
+        info = (("lo", _nums(area.first_cell(p))), ("hi", _nums(area.last_cell(p))))
         return Entity("area", WORLD_FRAME, "area", lines=(line,), info=info)
 
     def vehicle_layer(self) -> list[SceneChange]:
@@ -704,28 +692,18 @@ class _Builder:
         )
 
     def whale_layer(self) -> list[SceneChange]:
-        log = self.log
-        whale = log.whale or {}
-        positions: dict[int, tuple[Cell | None, bool]] = {}
-        path = whale.get("whale_path") or []
-        first = whale.get("first_perceived_step")
-        if path and len(path[0]) == 3:
-            positions[0] = (_as_cell(path[0]), first == 0)
-        for i, r in enumerate(self.records, start=1):
-            positions[i] = (r.whale_cell, r.whale_perceived)
-        if not any(cell is not None for cell, _ in positions.values()):
+        whale = self.neutral.whale
+        if whale is None:
             return []
-        belief: dict[int, Mapping[str, Any]] = {}
-        for entry in whale.get("belief") or ():
-            if isinstance(entry, Mapping) and "step" in entry:
-                belief[int(entry["step"])] = entry
+        belief = {b.step: b for b in self.neutral.belief}
         out: list[SceneChange] = []
         shown: set[str] = set()
-        for step in sorted(set(positions) | set(belief)):
+        for step in sorted(set(range(len(whale.positions))) | set(belief)):
             entities: list[Entity] = []
-            cell, seen = positions.get(step, (None, False))
-            if cell is not None:
-                entities.append(self.whale(cell, seen))
+            if step < len(whale.positions) and whale.positions[step] is not None:
+                cell = whale.positions[step]
+                assert cell is not None
+                entities.append(self.whale(cell, whale.perceived[step]))
             b = belief.get(step)
             if b is not None:
                 entities += self.belief(b)
@@ -735,34 +713,32 @@ class _Builder:
             out.append(SceneChange(self.t(step), step, "whale", tuple(entities), gone))
         return out
 
-    def whale(self, cell: Sequence[int], seen: bool) -> Entity:
+    def whale(self, point: Sequence[float], seen: bool) -> Entity:
         c = self.c
         colour = COLOURS["whale_seen" if seen else "whale"]
         return Entity(
             "whale",
             WORLD_FRAME,
             "whale",
-            spheres=(Sphere(self.at(cell), (1.6 * c, 0.8 * c, 0.6 * c), colour),),
-            info=(("cell", str(list(cell))), ("perceived", "yes" if seen else "no")),
+            spheres=(Sphere(self.put(point), (1.6 * c, 0.8 * c, 0.6 * c), colour),),
+            info=(("cell", _nums(point)), ("perceived", "yes" if seen else "no")),
         )
 
-    def belief(self, entry: Mapping[str, Any]) -> list[Entity]:
+    def belief(self, b: neutral.BeliefSample) -> list[Entity]:
         out: list[Entity] = []
-        mean = entry.get("mean")
-        if mean is not None and len(mean) == 3:
-            d = 2 * max(0.05, float(entry.get("spread") or 0.0)) * self.c
+        if b.mean is not None:
+            d = 2 * max(0.05 * self.neutral.pitch, b.spread or 0.0) * self.k
             out.append(
                 Entity(
                     "whale/belief",
                     WORLD_FRAME,
                     "belief",
-                    spheres=(Sphere(self.at(mean), (d, d, d), COLOURS["belief_mean"]),),
-                    info=(("mean", str(list(mean))), ("spread", str(entry.get("spread")))),
+                    spheres=(Sphere(self.put(b.mean), (d, d, d), COLOURS["belief_mean"]),),
+                    info=(("mean", _nums(b.mean)), ("spread", str(b.spread))),
                 )
             )
-        particles = entry.get("particles")
-        if particles:
-            pts = tuple(self.at(p) for p in particles if len(p) == 3)
+        if b.particles:
+            pts = tuple(self.put(q) for q in b.particles)
             out.append(
                 Entity(
                     "whale/particles",
@@ -804,14 +780,22 @@ def _rotation_from_x(d: Vec3) -> tuple[float, float, float, float]:
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
-def _lattice(lo: Sequence[int], hi: Sequence[int], per_axis: int) -> list[Cell]:
-    """At most `per_axis` evenly spaced cells along each axis of the box lo..hi."""
+def _lattice(box: neutral.Box, pitch: float, per_axis: int) -> list[Vec3]:
+    """The centres of at most `per_axis` evenly spaced cells along each axis of `box`."""
+    first = box.first_cell(pitch)
 
-    def axis(a: int, b: int) -> list[int]:
-        n = b - a + 1
-        if n <= per_axis:
-            return list(range(a, b + 1))
-        return sorted({a + round((n - 1) * (k + 0.5) / per_axis) for k in range(per_axis)})
+    def axis(a: int) -> list[float]:
+        n = max(1, round(box.size[a] / pitch))
+        ks = (
+            range(n)
+            if n <= per_axis
+            else sorted({round((n - 1) * (k + 0.5) / per_axis) for k in range(per_axis)})
+        )
+        return [first[a] + k * pitch for k in ks]
 
-    xs, ys, zs = axis(lo[0], hi[0]), axis(lo[1], hi[1]), axis(lo[2], hi[2])
-    return [(x, y, z) for x in xs for y in ys for z in zs]
+    return [(x, y, z) for x in axis(0) for y in axis(1) for z in axis(2)]
+
+
+def _nums(v: Sequence[float]) -> str:
+    """[3, 3, 3], [10.5, 10, 5]: a point's coordinates as a list."""
+    return "[" + ", ".join(f"{float(x):g}" for x in v) + "]"
