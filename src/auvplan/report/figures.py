@@ -472,7 +472,7 @@ def plot_belief_spread(log: RunLog, path: str | Path, title: str | None = None) 
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(
         [b.step for b in trace],
-        [b.spread for b in trace],
+        [float(b.spread or 0.0) for b in trace],
         color=BELIEF,
         linewidth=1.6,
         label="belief spread",

@@ -425,9 +425,9 @@ def _obstacles(boxes: Sequence[Mapping[str, Any]], blocked: Sequence[Vec3]) -> l
         )
     loose = tuple(c for c in blocked if c not in covered)
     if loose:
-        lo = [min(c[a] for c in loose) for a in range(3)]
-        hi = [max(c[a] for c in loose) for a in range(3)]
-        out.append(Obstacle("obstacle/cells", Box.of_cells(lo, hi), loose, False, None))
+        first = [min(c[a] for c in loose) for a in range(3)]
+        last = [max(c[a] for c in loose) for a in range(3)]
+        out.append(Obstacle("obstacle/cells", Box.of_cells(first, last), loose, False, None))
     return out
 
 
@@ -442,7 +442,7 @@ def _whale(log: RunLog) -> Whale | None:
     records = log.step_records
     path: list[Vec3 | None] = [_cell_or_none(c) for c in whale.get("whale_path") or ()]
     if not any(p is not None for p in path):
-        path = [None] + [_cell_or_none(r.whale_cell) for r in records]
+        path = [None, *(_cell_or_none(r.whale_cell) for r in records)]
     if not any(p is not None for p in path):
         return None
     perceived = [whale.get("first_perceived_step") == 0] + [r.whale_perceived for r in records]

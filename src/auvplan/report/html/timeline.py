@@ -259,11 +259,11 @@ def timeline_figure(log: RunLog, scene: Scene | None = None) -> Figure:
             col=1,
         )
 
-    for n, r in calls:
+    for n, call in calls:
         if n == "initial":
             continue
         fig.add_vline(
-            x=r.step,
+            x=call.step,
             line={"color": REPLAN, "width": 1, "dash": "dot"},
             opacity=0.7,
             row="all",
