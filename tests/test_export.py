@@ -534,3 +534,18 @@ def test_an_unwritable_directory_is_a_user_error(
         assert list(locked.iterdir()) == []
     finally:
         locked.chmod(0o755)
+
+
+def test_the_exported_scene_is_the_reports_scene_description() -> None:
+    """One description: the Foxglove world layer is the report's scene, in metres, z up."""
+    from auvplan.report.scene import build_scene
+
+    log = run_log("pipeline-current")
+    tl = build_timeline(log, SceneParams(cell_size_m=2.0))
+    world = {e.id: e for e in tl.scene("world")[0].entities}
+    scene = build_scene(log).to_metres(2.0)
+    assert world["pipeline"].lines[0].points == tuple((x, y, -z) for x, y, z in scene.pipeline)
+    (box,) = world["current/0"].boxes
+    cur = scene.currents[0].box
+    assert box.size == pytest.approx(cur.size)
+    assert box.centre == pytest.approx((cur.centre[0], cur.centre[1], -cur.centre[2]))

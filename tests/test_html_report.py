@@ -517,3 +517,28 @@ def test_page_renders_in_chromium(
     assert chrome.save_screenshot(str(shot))
     full = load_png(shot.read_bytes())
     assert_not_blank(full)
+
+
+def test_the_style_sheet_is_package_data_inlined_in_the_page(pipeline_log: RunLog) -> None:
+    from importlib import resources
+
+    css = resources.files("auvplan.report.html").joinpath("style.css").read_text("utf-8")
+    assert ".tiles {" in css and "--accent" in css
+    doc = render_html(pipeline_log)
+    assert f"<style>\n{css}</style>" in doc
+
+
+def test_the_3d_view_draws_a_metric_scene() -> None:
+    from auvplan.report.scene import build_scene
+
+    log = synthetic_log()
+    fig = figure(render_html(log, scene=build_scene(log).to_metres(2.0)), "scene-plot")
+    scene = fig["layout"]["scene"]
+    assert scene["xaxis"]["title"]["text"] == "x (m)"
+    assert scene["zaxis"]["title"]["text"] == "depth (m)"
+    path = one(fig, type="scatter3d", name="vehicle path")
+    assert path["x"] == [2.0 * c[0] for c in log.trajectory]
+    obstacles = one(fig, type="mesh3d", name="obstacles")
+    assert max(obstacles["x"]) - min(obstacles["x"]) == pytest.approx(2.0)  # one cell wide
+    deepest, top = scene["zaxis"]["range"]
+    assert top == pytest.approx(-1.0) and deepest > 0  # the surface: half a 2 m cell above 0

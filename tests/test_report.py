@@ -289,3 +289,66 @@ def test_demo_writes_every_file(
         s["seeds"] == [10, 11, 12] or s["seeds"] == [0, 11, 12] for s in doc["whale_statistics"]
     )
     assert_not_blank(load_png(out / "fig5_4_whale_p100_p75.png"))
+
+
+# ---------------------------------------------------------------------- the scene description
+def test_scene_description_of_the_synthetic_log() -> None:
+    from auvplan.report.scene import Box, build_scene
+
+    log = synthetic_log()
+    scene = build_scene(log)
+    assert scene.unit == "cell" and scene.pitch == 1.0 and scene.unit_label == "cells"
+    assert scene.world == Box((-0.5, -0.5, -0.5), (9.5, 9.5, 9.5))
+    assert scene.start == (1.0, 1.0, 0.0)
+    assert scene.pipeline == ((2.0, 2.0, 8.0), (3.0, 2.0, 8.0), (4.0, 2.0, 8.0))
+    (cur,) = scene.currents
+    assert cur.name == "flow" and cur.strength == 1.0 and cur.step is None
+    assert cur.box == Box((3.5, 3.5, 3.5), (6.5, 6.5, 6.5))
+    assert cur.direction == (-1.0, 0.0, 0.0)
+    assert len(cur.box.cell_centres(scene.pitch)) == 27
+    assert scene.blocked == ((7.0, 7.0, 7.0), (7.0, 8.0, 7.0))
+    (loose,) = scene.obstacles  # no declared box: the blocked cells as one obstacle
+    assert loose.key == "obstacle/cells" and loose.cells == scene.blocked and not loose.whole
+    assert scene.area == Box((-0.5, -0.5, 0.5), (9.5, 9.5, 9.5))
+    # the whale by time (t: after step t - 1), a gap where the log has no cell
+    assert scene.whale is not None
+    assert scene.whale.positions[2] is None and scene.whale.positions[3] == (7.0, 5.0, 3.0)
+    assert scene.whale.visits() == [(5.0, 5.0, 3.0), (6.0, 5.0, 3.0), (7.0, 5.0, 3.0)]
+    assert [t for t, _ in scene.whale.sightings()] == [1, 3]  # after steps 0 and 2
+    assert scene.vehicle.points[0] == (1.0, 1.0, 0.0) and len(scene.vehicle.points) == 8
+    assert scene.vehicle.steps[:3] == (None, 0, 1)
+    assert [(r.number, r.point, r.feasible) for r in scene.replans] == [
+        (1, (2.0, 1.0, 2.0), True),
+        (2, (3.0, 2.0, 2.0), False),
+    ]
+    (place,) = scene.events
+    assert place.label == "camera fails" and place.point == (3.0, 1.0, 2.0)
+    assert scene.emergency is not None and scene.emergency.step == 5
+
+
+def test_scene_in_metres_is_one_conversion() -> None:
+    from auvplan.report.scene import build_scene
+
+    cells = build_scene(synthetic_log())
+    m = cells.to_metres(2.5)
+    assert m.unit == "m" and m.pitch == 2.5 and m.unit_label == "m"
+    assert m.to_metres(3.0) is m  # already metric
+    assert m.pipeline[0] == (5.0, 5.0, 20.0)
+    assert m.currents[0].box.lo == (8.75, 8.75, 8.75)
+    assert m.blocked == tuple((2.5 * x, 2.5 * y, 2.5 * z) for x, y, z in cells.blocked)
+    assert m.whale is not None and m.whale.positions[2] is None
+    assert m.vehicle.points[-1] == (7.5, 5.0, 0.0)
+    assert m.replans[0].point == (5.0, 2.5, 5.0) and m.emergency is not None
+    assert m.world.hi == (23.75, 23.75, 23.75)
+    with pytest.raises(ValueError, match="cell_size_m"):
+        cells.to_metres(0.0)
+
+
+def test_figures_draw_a_metric_scene(tmp_path: Path) -> None:
+    from auvplan.report.scene import build_scene
+
+    log = synthetic_log()
+    path = plot_run(log, tmp_path / "m.png", top_view=True, scene=build_scene(log).to_metres(2.0))
+    img = load_png(path)
+    assert_not_blank(img)
+    assert red_pixels(img) > 50 and green_pixels(img) > 50
