@@ -3,8 +3,10 @@
 Every exporter (the Foxglove MCAP file, the live Foxglove server, the ROS 2 and ROS 1 bags)
 consumes the :class:`Timeline` that :func:`build_timeline` makes from a
 :class:`~auvplan.sim.log.RunLog`; the run log is walked here once, for all of them. The
-module holds plain frozen dataclasses and imports no renderer, so figures and the HTML
-report can draw from it too.
+module holds plain frozen dataclasses and imports no renderer. The scene's geometry (the
+pipeline, currents, obstacles, the mission area, the whale and its belief) is not derived
+here again: it is the report's scene description (:func:`auvplan.report.scene.build_scene`),
+the one the figures and the HTML report draw, turned into metres with z up.
 
 Frames and units (REP-103): the ``world`` frame is the run's local frame, x east, y north,
 z **up**, in metres; a grid cell (x, y, z) sits at ``(x·c, y·c, -z·c)`` for a cell size c

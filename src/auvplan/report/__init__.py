@@ -1,8 +1,11 @@
-"""Reports of mission runs: figures (matplotlib) and summary tables (JSON, Markdown).
+"""Reports of mission runs: figures (matplotlib), the interactive HTML page (plotly) and
+summary tables (JSON, Markdown).
 
 Everything here reads a :class:`~auvplan.sim.log.RunLog` only, never the simulator's
-insides. matplotlib is imported inside the plotting functions, so importing this package
-stays light.
+insides. The scene's geometry is described once, renderer-neutral, by
+:mod:`auvplan.report.scene`; :mod:`~auvplan.report.figures`, :mod:`~auvplan.report.html`
+and the Foxglove export draw that description. matplotlib and plotly are imported inside
+the drawing functions, so importing this package stays light.
 
 Every file is written atomically: to a temporary file in the target's directory, then moved
 over the target with :func:`os.replace`, so an interrupted run leaves no half-written file.
