@@ -352,3 +352,24 @@ def test_figures_draw_a_metric_scene(tmp_path: Path) -> None:
     img = load_png(path)
     assert_not_blank(img)
     assert red_pixels(img) > 50 and green_pixels(img) > 50
+
+
+def test_a_continuous_run_in_metres_is_drawn_along_its_samples(tmp_path: Path) -> None:
+    from auvplan.report.html import render_html
+    from auvplan.report.scene import build_scene
+
+    log = synthetic_log()  # 7 steps; in metres, with a cell of 2 m, one sample a second
+    log.dynamics, log.duration_s = "continuous", 70.0
+    keys = ("t", "x", "y", "z", "yaw", "u", "v", "w", "r")
+    log.samples = [dict.fromkeys(keys, 0.0) | {"t": t, "x": 0.1 * t} for t in range(71)]
+    assert build_scene(log).vehicle.points == tuple(map(tuple, log.trajectory))  # cells
+    scene = build_scene(log, cell_size_m=2.0)
+    assert scene.unit == "m" and len(scene.vehicle.points) == 71
+    assert scene.vehicle.points[70] == (7.0, 0.0, 0.0)
+    steps = scene.vehicle.steps
+    assert steps[0] is None and steps[1] == steps[10] == 0 and steps[11] == 1 and steps[70] == 6
+    assert scene.vehicle.step_ends() == list(range(0, 71, 10))  # a mark per step
+    assert scene.pipeline[0] == (4.0, 4.0, 16.0)  # the rest of the scene: cells times 2 m
+    img = load_png(plot_run(log, tmp_path / "c.png", top_view=True, scene=scene))
+    assert_not_blank(img)
+    assert "x (m)" in render_html(log, scene=scene)

@@ -508,6 +508,7 @@ def _draw_vehicle(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
         linewidth=1.4,
         marker="*",
         markersize=5.5,
+        markevery=scene.vehicle.step_ends(),  # a star per step, not per sample
         markerfacecolor=VEHICLE,
         markeredgecolor=VEHICLE,
         zorder=6,

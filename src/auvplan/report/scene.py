@@ -14,9 +14,10 @@ Units and frame: every point is ``(x, y, z)`` in the scene's `unit`, x east, y n
 **depth** (positive down), as in the run log. A grid log gives ``unit="cell"``: a point is
 a cell's centre, its index; :attr:`Scene.pitch` is the edge of one map cell in that unit (1).
 :meth:`Scene.to_metres` is the one converter to metres (``pitch`` becomes the cell size), so
-a renderer written against `unit` and `pitch` draws a metric scene unchanged; a run log
-with metric trajectories will be described by building its scene in metres. A box is given
-by its outer faces (a box of the cells lo..hi reaches half a cell beyond their centres).
+a renderer written against `unit` and `pitch` draws a metric scene unchanged, and
+``build_scene(log, cell_size_m)`` describes a continuous run with its metric trajectory
+(the map's cells as world/frames.py defines them: cell i's centre at i·s). A box is given by
+its outer faces (a box of the cells lo..hi reaches half a cell beyond their centres).
 """
 
 from __future__ import annotations
@@ -210,6 +211,16 @@ class VehiclePath:
     points: tuple[Vec3, ...] = ()
     steps: tuple[int | None, ...] = ()
 
+    def step_ends(self) -> list[int]:
+        """The indices of the points where a step ended (every point of a grid path; one
+        point a step of a sampled one): where a figure marks the path."""
+        n = len(self.points)
+        return [
+            i
+            for i in range(n)
+            if i in (0, n - 1) or i + 1 >= len(self.steps) or self.steps[i + 1] != self.steps[i]
+        ]
+
     @property
     def start(self) -> Vec3 | None:
         return self.points[0] if self.points else None
@@ -346,8 +357,36 @@ class Scene:
 
 
 # ---------------------------------------------------------------------- building
-def build_scene(log: RunLog) -> Scene:
-    """The scene of one run, from its run log alone (in cells: a grid log's unit)."""
+def build_scene(log: RunLog, cell_size_m: float | None = None) -> Scene:
+    """The scene of one run, from its run log alone: in cells, or with `cell_size_m` (the
+    mission's ``world.cell_size_m``) in metres. In metres, a continuous run's vehicle path
+    is its metric trajectory (``log.samples``, one a second), not the cells it visited."""
+    scene = _cell_scene(log)
+    if cell_size_m is None:
+        return scene
+    metric = scene.to_metres(cell_size_m)
+    if log.dynamics == "continuous" and log.samples:
+        metric = replace(metric, vehicle=_sampled_path(log))
+    return metric
+
+
+def _sampled_path(log: RunLog) -> VehiclePath:
+    """A continuous log's samples as the path; each sample belongs to the step whose time
+    span ends at or after it (the steps share the run's duration evenly)."""
+    dt = log.duration_s / log.steps if log.steps and log.duration_s > 0 else 0.0
+    points: list[Vec3] = []
+    steps: list[int | None] = []
+    for p in log.samples:
+        t = float(p["t"])
+        points.append((float(p["x"]), float(p["y"]), float(p["z"])))
+        if t <= 0.0 or dt <= 0.0:
+            steps.append(None)
+        else:
+            steps.append(min(log.steps - 1, max(0, math.ceil(t / dt - 1e-9) - 1)))
+    return VehiclePath(tuple(points), tuple(steps))
+
+
+def _cell_scene(log: RunLog) -> Scene:
     info = log.scene
     size = log.world_size()
     traj = [_v(c) for c in log.trajectory]
