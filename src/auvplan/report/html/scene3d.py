@@ -403,14 +403,14 @@ def _vehicle(fig: Figure, scene: Scene, log: RunLog) -> None:
             f"battery {r.battery_wh:.1f} Wh (step used {r.energy_wh:.2f} Wh)"
             + ("<br><i>pushed by a current</i>" if r.pushed else "")
         )
-    ends = set(path.step_ends())  # a dot per step, not per sample of a sampled path
-    marks = [2.5 if i in ends else 0.0 for i in range(len(path.points))]
+    marked = set(path.step_ends())  # a dot per step, not per sample of a sampled path
+    marks = [2.5 if i in marked else 0.0 for i in range(len(path.points))]
     fig.add_trace(
         go.Scatter3d(
             **_xyz(path.points),
             mode="lines+markers",
             line={"color": VEHICLE, "width": 5},
-            marker={"size": marks if len(ends) < len(path.points) else 2.5, "color": VEHICLE},
+            marker={"size": marks if len(marked) < len(path.points) else 2.5, "color": VEHICLE},
             name="vehicle path",
             legendgroup="vehicle",
             hovertext=hover,
