@@ -12,6 +12,7 @@ from auvplan.adapter.belief_tracking import (
     course_index,
     course_models,
     detection_chance,
+    hold_confidence,
     qmdp_action,
 )
 from auvplan.mdp.pomcp import pomcp
@@ -191,32 +192,52 @@ def test_detection_chance_over_two_steps_is_the_best_continuation() -> None:
     assert (got >= detection_chance(belief, vehicle, heading, camera, horizon=1) - 1e-12).all()
 
 
+def test_hold_confidence_is_the_chance_of_a_detection_at_every_step_holding_station() -> None:
+    """sum_i w_i prod_t P_d [p_i + t v_i in view from the pose held]: half the weight on a
+    particle that stays in view for two steps, half on one that leaves it after one."""
+    camera = Camera(range_cells=5.0, fov_deg=180.0, detection_prob=0.5)
+    belief = WhaleBelief(2, seed=14)
+    belief.start((10, 10, 10))
+    belief.pos[:] = [(10.0, 13.0, 10.0), (10.0, 14.0, 10.0)]
+    belief.vel[:] = [(0.0, 0.0, 0.0), (0.0, 1.0, 0.0)]  # the second is at 15, then 16
+    belief.w[:] = 0.5
+    assert hold_confidence(belief, (10, 10, 10), 0, camera, 1) == pytest.approx(0.5 * 0.5 * 2)
+    assert hold_confidence(belief, (10, 10, 10), 0, camera, 2) == pytest.approx(0.5 * 0.25)
+    assert hold_confidence(belief, (10, 10, 10), 2, camera, 1) == 0.0  # facing away
+
+
 def test_energy_slack_takes_the_cheapest_action_near_the_best() -> None:
-    """slack 0: QMDP's argmax; a slack as large as every value gap: the action of least
-    energy (hover); a small slack: the cheapest of the actions within it."""
+    """slack 0: QMDP's argmax; otherwise the action of least energy among those within
+    slack * hold_confidence of the best value: hover under a huge slack, the cheapest of
+    the near-best under a small one, and the argmax when holding station would lose the
+    whale (confidence 0)."""
     mission = load_mission("whale-p50-belief")
     models = course_models(mission, mission.spec.adapter, 0, 0)
     camera = mission.camera
     assert camera is not None
     belief = WhaleBelief(50, seed=13)
     belief.start((10, 10, 10))
-    belief.pos[:] = (10.0, 14.0, 10.0)
+    belief.pos[:] = (10.0, 13.0, 10.0)
     belief.vel[:] = (0.0, 0.5, 0.0)
-    vehicle, heading = (10, 8, 10), 0  # 6 cells behind the whale, facing it: move up
+    vehicle, heading = (10, 8, 10), 0  # 5 cells behind the whale, facing it
     energy = mission.energy.step_energy(np.arange(7), heading)
-    best = qmdp_action(models, belief, vehicle, heading, camera)
     b = int(course_index(belief.vel[:1])[0])
     q = models.Q[b, models.states(vehicle, heading, belief.pos[:1])[0]]
-    assert (
-        best
-        == int(np.argmax(q))
-        == qmdp_action(models, belief, vehicle, heading, camera, energy=energy, slack=0.0)
-    )
+    best = int(np.argmax(q))
+    assert best != 6  # the MDP closes in
+    assert qmdp_action(models, belief, vehicle, heading, camera) == best
+    assert qmdp_action(models, belief, vehicle, heading, camera, energy=energy) == best
+    conf = hold_confidence(belief, vehicle, heading, camera, 1)
+    assert conf == pytest.approx(camera.detection_prob)  # in view at 13.5 and 14
     assert qmdp_action(models, belief, vehicle, heading, camera, energy=energy, slack=1e6) == 6
-    slack = 0.5 * float(np.sort(q)[-1] - np.sort(q)[-2]) + 1e-9
-    near = np.flatnonzero(q >= q.max() - slack)
+    gap = float(np.sort(q)[-1] - np.sort(q)[-2])
+    slack = 0.5 * gap / conf + 1e-9
+    near = np.flatnonzero(q >= q.max() - slack * conf)
     want = int(near[np.argmin(energy[near])])
     assert qmdp_action(models, belief, vehicle, heading, camera, energy=energy, slack=slack) == want
+    # facing away, holding station sees nothing: no slack, whatever its size
+    away = qmdp_action(models, belief, vehicle, 2, camera)
+    assert qmdp_action(models, belief, vehicle, 2, camera, energy=energy, slack=1e6) == away
 
 
 def test_pomcp_listens_before_opening_a_door_in_the_tiger_problem() -> None:

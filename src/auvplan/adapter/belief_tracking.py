@@ -23,9 +23,15 @@ seen, and keeps it in view when it has. `look_bonus` (belief.look_bonus) is in r
 Energy. A step's reward already charges its energy, but QMDP's values of the cheap actions
 (hover, turn) and the dear ones (forward, backward, up, down) are often within a fraction of
 a step's reward when the whale is in view and well tracked. With `energy_slack` e > 0 the
-vehicle takes the action of least energy among those whose value is within e of the best:
+vehicle takes the action of least energy among those whose value is within e * C of the
+best, C the belief's chance that holding station keeps detecting the whale at each of the
+next H steps (hold_confidence):
 
-    a* = argmin_{a : value(a) >= max_a' value(a') - e} E(a)   (ties: the larger value).
+    a* = argmin_{a : value(a) >= max_a' value(a') - e * C} E(a)   (ties: the larger value),
+    C  = sum_i w_i prod_{t=1..H} P_d [p_i + t v_i in view from the pose held],
+
+so the vehicle saves energy only while the whale is sure to stay in sight (C near 1 at
+100 % perception, at most P_d^H below it), and plans as plain QMDP when it is not.
 
 POMCP (mdp/pomcp.py) searches the histories of the same problem: the vehicle's simple
 actions, the belief's motion model for the whale, the camera's observation model, the whale
@@ -130,7 +136,7 @@ def qmdp_action(
 ) -> int:
     """a* = argmax_a [sum_i w_i Q_b(i)(s_i, a) + look_bonus * P_H(detect | a)] (module
     docstring); with `energy` (Wh of each action) and `slack` > 0, the action of least
-    energy among those within `slack` of the best value."""
+    energy among those within `slack` * hold_confidence of the best value."""
     s = models.states(vehicle, heading, belief.pos)
     q = models.Q[course_index(belief.vel), s]  # (n, actions)
     value = belief.w @ q
@@ -140,6 +146,7 @@ def qmdp_action(
         )
     if energy is None or slack <= 0.0:
         return int(np.argmax(value))
+    slack *= hold_confidence(belief, vehicle, heading, camera, horizon)
     near = np.flatnonzero(value >= value.max() - slack)
     return int(near[np.lexsort((-value[near], energy[near]))[0]])
 
@@ -180,6 +187,19 @@ def detection_chance(
         miss = np.repeat(miss, N_ACTIONS, axis=0) * (1.0 - camera.detection_prob * view)
     chance = 1.0 - miss @ w  # (A^H,), first action the slowest index
     return np.asarray(chance.reshape(N_ACTIONS, -1).max(axis=1), dtype=np.float64)
+
+
+def hold_confidence(
+    belief: WhaleBelief, vehicle: Cell, heading: int, camera: Camera, horizon: int = 1
+) -> float:
+    """The belief's chance that the camera, held where it is, detects the whale at each of
+    the next `horizon` steps: sum_i w_i prod_{t=1..H} P_d [p_i + t v_i in view] (the
+    particles moved straight along their velocity)."""
+    hit = np.ones(belief.n)
+    for t in range(1, max(1, int(horizon)) + 1):
+        whale = np.rint(belief.pos + t * belief.vel).astype(np.int64)
+        hit *= camera.detection_prob * camera.in_view_many(vehicle, heading, whale)
+    return float(belief.w @ hit)
 
 
 @dataclass(frozen=True)

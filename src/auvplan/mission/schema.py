@@ -318,7 +318,9 @@ class BeliefTrackerSpec(_Strict):
         "RMS spread exceeds it; in [0.5, 100]",
     )
     turn_prob: Probability = Field(
-        default=0.03, description="the motion model's chance of a turn per step; in [0, 1]"
+        default=0.08,
+        description="the motion model's chance of a turn per step (a turn bends the course "
+        "by up to 90 degrees); in [0, 1]",
     )
     velocity_noise: Real = Field(
         default=0.005,
@@ -348,11 +350,12 @@ class BeliefTrackerSpec(_Strict):
         "many steps (the first action, then the best continuation); in [1, 4]",
     )
     energy_slack: Real = Field(
-        default=0.15,
+        default=2.0,
         ge=0.0,
         le=1e6,
         description="reward units: QMDP takes the action of least energy among those whose "
-        "value is within this of the best; 0: the best; in [0, 1e6]",
+        "value is within this times the chance that holding station keeps the whale "
+        "detected over look_horizon steps of the best; 0: the best; in [0, 1e6]",
     )
     planner: Literal["qmdp", "pomcp"] = Field(
         default="qmdp", description="QMDP over the relative whale MDP, or POMCP online"

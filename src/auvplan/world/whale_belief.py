@@ -79,7 +79,7 @@ class WhaleBelief:
         seed: int,
         motion: WhaleMotionModel | None = None,
         bounds: tuple[float, float, float] | None = None,
-        sigma: float = 0.6,
+        sigma: float = 0.4,
         jitter: float = 0.15,
         jitter_velocity: float = 0.01,
     ) -> None:
