@@ -424,3 +424,20 @@ def test_the_schema_imports_the_continuous_packages_only_when_a_file_uses_them()
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_the_counter_flow_is_believed_as_the_grids_current() -> None:
+    """The observer's current felt in metres becomes the world model's grid belief: the
+    1.2 m/s flow towards -x is a whole push (min(1, 1.2 · 10 / 5) = 1) at the cell where the
+    vehicle first felt it, in the one BelievedCurrent the adapter plans with."""
+    sim = Simulation(load_mission("pipeline-current").with_dynamics("continuous"))
+    log = sim.run()
+    first = log.replans[0]
+    assert "drift [-1, 0, 0] felt" in first.cause
+    (current,) = [c for c in sim.model.currents if c.cells]
+    assert current.direction == (-1, 0, 0)
+    origin = (10, 5, 27)  # where the first deviation was felt (expected [11, 5, 27])
+    # the first visit felt a whole push (1.2 m/s); the strength is the mean over the visits
+    assert current.pushes[origin] >= 1.0 and current.strength_at(origin) > 0.5
+    # the true flow is in cells x 10..14 only: cells well outside it never felt a push
+    assert all(current.pushes.get(c, 0.0) == 0.0 for c in current.visits if c[0] <= 7)
