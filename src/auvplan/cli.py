@@ -399,6 +399,8 @@ def _print_run(console: Console, log: RunLog, written: Sequence[Path]) -> None:
     info.add_row("outcome", f"[{style}]{log.outcome}[/{style}]")
     info.add_row("reason", escape(log.reason))
     info.add_row("steps", str(log.steps))
+    if log.dynamics == "continuous":
+        info.add_row("dynamics", f"continuous, {log.duration_s:,.0f} s simulated")
     info.add_row("energy used", f"{log.energy_used_wh:.1f} Wh of {log.battery_start_wh:.1f} Wh")
     if log.pipeline:
         frac = log.pipeline.get("inspected_fraction")
