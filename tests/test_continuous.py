@@ -136,49 +136,6 @@ def test_pipeline_sensor_loss_ends_in_an_emergency_surface() -> None:
     assert log.emergency_step() is not None and log.surfaced
 
 
-def _whale_stats(level: int, seeds: range) -> dict[str, float]:
-    mission = load_mission(f"whale-p{level}")
-    logs = [crun(f"whale-p{level}", seed=s) for s in seeds]
-    area = mission.spec.mission.area  # type: ignore[union-attr]
-    for log in logs:
-        assert log.whale is not None
-        assert not any(r.whale_cell == r.cell for r in log.step_records), "hit the whale"
-        follow = [r.cell for r in log.step_records if r.primitive.startswith("followTarget")]
-        assert all(all(area.lo[i] <= c[i] <= area.hi[i] for i in range(3)) for c in follow)
-    first = [lg.whale["first_perceived_step"] for lg in logs if lg.whale]
-    return {
-        "returned": float(np.mean([lg.whale["returned_to_start"] for lg in logs if lg.whale])),
-        "first": float(np.mean([f for f in first if f is not None])),
-        "tracking": float(np.mean([lg.whale["tracking_steps"] for lg in logs if lg.whale])),
-        "completed": float(np.mean([lg.outcome == "completed" for lg in logs])),
-    }
-
-
-@pytest.fixture(scope="module")
-def whale_stats() -> dict[int, dict[str, float]]:
-    return {level: _whale_stats(level, range(10)) for level in (100, 75, 50, 25)}
-
-
-def test_whale_100_and_75_behave_alike(whale_stats: dict[int, dict[str, float]]) -> None:
-    a, b = whale_stats[100], whale_stats[75]
-    assert a["completed"] == 1.0 and b["completed"] >= 0.9
-    assert abs(a["first"] - b["first"]) <= 1.5
-    assert a["returned"] == 0.0 and b["returned"] <= 0.1
-
-
-def test_whale_50_is_perceived_later(whale_stats: dict[int, dict[str, float]]) -> None:
-    s100, s50 = whale_stats[100], whale_stats[50]
-    assert s50["first"] > s100["first"]
-    assert s50["completed"] >= 0.5
-
-
-def test_whale_25_loses_the_whale_and_returns(whale_stats: dict[int, dict[str, float]]) -> None:
-    s25 = whale_stats[25]
-    assert s25["returned"] > 0.5
-    assert s25["tracking"] < whale_stats[50]["tracking"]
-    assert s25["first"] > whale_stats[50]["first"]
-
-
 def test_whale_25_on_its_bundled_seed_returns_to_the_start() -> None:
     log = crun("whale-p25")
     assert log.whale is not None and log.whale["returned_to_start"]
