@@ -199,7 +199,9 @@ def phase_boxes(
     """The planning box of every phase from `first_phase` on (see the module docstring);
     with `pieces` > 1 (and a margin) the approach is a corridor of that many boxes.
     `extra` adds cells to a phase's box before it is grown by the margin (the way round
-    that adapter/search.py found; a one-box approach only)."""
+    that adapter/search.py found, from the vehicle; a one-box approach only); the box of
+    the vehicle's own leg then spans that path and the leg's end, not the part of the leg
+    behind the vehicle."""
     boxes: list[PhaseBox] = []
     extra = extra or {}
     segs = pipeline.segments
@@ -212,6 +214,8 @@ def phase_boxes(
             lo, hi = (0, 0, 0), (grid.nx - 1, grid.ny - 1, grid.nz - 1)
         else:
             pts = [pipeline.entrance] if p == 0 else [segs[p - 1].start, segs[p - 1].end]
+            if p == first_phase and p > 0 and extra.get(p):
+                pts = [segs[p - 1].end]  # the path from the vehicle: the leg behind it is done
             pts = pts + extra.get(p, [])
             inside = [vehicle] if p == first_phase else []  # the vehicle must be inside
             lo, hi = _grown_box(grid, pts, margin, inside)
