@@ -18,15 +18,22 @@ from auvplan.adapter.search import block_size, goal_box, search_path
 from auvplan.errors import AuvplanError
 from auvplan.mdp import lao_star, lrtdp, value_iteration
 from auvplan.mission.mission import Mission
-from auvplan.mission.schema import MissionFile
+from auvplan.mission.schema import MissionFile, PipelineMission
 from auvplan.sim.runner import run_mission
 from auvplan.world.grid import Grid
 from auvplan.world.model import BelievedCurrent, WorldModel
+from auvplan.world.objects import Pipeline
 
 # A counter-flow across the pipeline, 12 cells tall and 21 wide: more than the planning box
 # around the leg (margin 6: z 12..19, y 14..26) holds, so the way round (over it, z <= 7,
 # or beside it) lies outside the box.
-WALL = {"name": "wall", "lo": [15, 10, 8], "hi": [20, 30, 19], "direction": "-x", "strength": 1.0}
+WALL: dict[str, Any] = {
+    "name": "wall",
+    "lo": [15, 10, 8],
+    "hi": [20, 30, 19],
+    "direction": "-x",
+    "strength": 1.0,
+}
 
 
 def wall_data(**adapter: Any) -> dict[str, Any]:
@@ -42,6 +49,11 @@ def wall_data(**adapter: Any) -> dict[str, Any]:
 
 def mission_of(data: dict[str, Any]) -> Mission:
     return Mission(MissionFile.model_validate(data), "test")
+
+
+def pipe_of(mission: Mission) -> Pipeline:
+    assert mission.pipeline is not None
+    return mission.pipeline
 
 
 def felt_wall(mission: Mission) -> WorldModel:
@@ -120,13 +132,13 @@ def test_the_search_proves_unreachability_only_without_a_free_path() -> None:
     mission = mission_of(wall_data())
     model = WorldModel(grid, mission.pipeline)
     model.blocked.add_box((10, 0, 0), (10, 39, 19))
-    assert search_path(grid, model, mission.pipeline, 0, (2, 20, 17), 2).unreachable == 1
+    assert search_path(grid, model, pipe_of(mission), 0, (2, 20, 17), 2).unreachable == 1
     model.blocked.discard((10, 39, 0))  # one free cell in the wall: a way exists
-    found = search_path(grid, model, mission.pipeline, 0, (2, 20, 17), 2)
+    found = search_path(grid, model, pipe_of(mission), 0, (2, 20, 17), 2)
     assert found.unreachable is None
     assert found.extra[0][-1] == (5, 20, 18), "the approach ends on the entrance"
     assert (10, 39, 0) in found.extra[1], "the leg's path goes through the gap"
-    lo, hi = goal_box(grid, mission.pipeline, 1, 2)
+    lo, hi = goal_box(grid, pipe_of(mission), 1, 2)
     assert lo == (35, 18, 16) and hi == (37, 22, 19)
     assert block_size(Grid(500, 500, 100)) == 3 and block_size(grid) == 1
 
@@ -140,13 +152,13 @@ def test_a_search_on_blocks_never_calls_a_reachable_goal_unreachable() -> None:
     assert block_size(grid) == 2
     model = WorldModel(grid, mission.pipeline)
     model.blocked.add_box((10, 0, 0), (11, 299, 19))  # two cells thick: whole blocks
-    assert search_path(grid, model, mission.pipeline, 0, (2, 20, 17), 2).unreachable == 1
+    assert search_path(grid, model, pipe_of(mission), 0, (2, 20, 17), 2).unreachable == 1
     model.blocked.discard((10, 151, 9))  # a tunnel through it, not aligned with the blocks
     model.blocked.discard((11, 151, 9))
-    assert search_path(grid, model, mission.pipeline, 0, (2, 20, 17), 2).unreachable is None
+    assert search_path(grid, model, pipe_of(mission), 0, (2, 20, 17), 2).unreachable is None
     thin = WorldModel(grid, mission.pipeline)
     thin.blocked.add_box((11, 0, 0), (11, 299, 19))  # no block all blocked: not a proof
-    assert search_path(grid, thin, mission.pipeline, 0, (2, 20, 17), 2).unreachable is None
+    assert search_path(grid, thin, pipe_of(mission), 0, (2, 20, 17), 2).unreachable is None
 
 
 # ----------------------------------------------------------------- heuristic and planners
@@ -172,9 +184,11 @@ def small_pipeline_mdp(with_current: bool) -> tuple[Any, Any, int]:
     vehicle = mission.new_vehicle()
     sensor = adapter.sensor_levels(vehicle)
     assert sensor is not None
-    r = mission.spec.mission.rewards  # type: ignore[union-attr]
+    spec = mission.spec.mission
+    assert isinstance(spec, PipelineMission)
+    r = spec.rewards
     rewards = PipelineRewardSpec(r.entrance, r.completion, r.energy_per_wh)
-    cache = PipelineModelCache(mission.grid, mission.pipeline, rewards, mission.energy, 0.95, None)
+    cache = PipelineModelCache(mission.grid, pipe_of(mission), rewards, mission.energy, 0.95, None)
     pm = cache.mdp(model, sensor, 0, vehicle.cell)
     K = 2 if with_current else 1
     h = pipeline_heuristic(pm, rewards, mission.energy, K)
@@ -229,3 +243,28 @@ def test_an_unknown_algorithm_is_refused_naming_the_field() -> None:
     assert MissionFile.model_validate(wall_data(algorithm="lao_star")).adapter.algorithm == (
         "lao_star"
     )
+
+
+def test_widening_stops_at_the_memory_limit_and_names_it() -> None:
+    data = wall_data(memory_limit_mb=20)  # the box fits (~15 MB), the widened one not
+    data["world"]["size"] = [60, 40, 20]
+    data["mission"]["pipeline"] = [[5, 20, 18], [55, 20, 18]]
+    mission = mission_of(data)
+    vehicle = mission.new_vehicle()  # at the start: the approach and the whole leg
+    result = MissionAdapter(mission).replan_pipeline(felt_wall(mission), vehicle, 0, "test", 0)
+    assert result.plan is None and not result.record.feasible
+    assert "widest planning region within adapter.memory_limit_mb = 20" in result.reason
+
+
+def test_a_current_across_the_whole_world_has_no_plan_even_on_the_whole_map() -> None:
+    mission = mission_of(wall_data())
+    model = mission.new_world_model()
+    cells = {(x, y, z) for x in range(15, 21) for y in range(40) for z in range(20)}
+    cur = BelievedCurrent((-1, 0, 0), cells)  # full strength, shore to shore, top to bottom
+    cur.record((15, 20, 18), True)
+    model.currents.append(cur)
+    vehicle = mission.new_vehicle()
+    vehicle.cell, vehicle.heading = (12, 20, 18), 0
+    result = MissionAdapter(mission).replan_pipeline(model, vehicle, 1, "test", 0)
+    assert result.plan is None
+    assert result.reason.endswith("even on the whole map"), result.reason
