@@ -33,6 +33,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -149,7 +150,8 @@ def compare_pipeline(n: int, repeats: int = 3) -> list[Row]:
             ("value_iteration[symmetric-gauss-seidel]", vi_s, vi),
         ]
         for name, fn in (("lrtdp", lrtdp), ("lao_star", lao_star)):
-            sec, res = _time(lambda fn=fn, s0=s0: fn(mdp, s0, h, EPSILON), repeats)
+            solver: Callable[..., Any] = fn
+            sec, res = _time(partial(solver, mdp, s0, h, EPSILON), repeats)
             runs.append((name, sec, res))
         for name, sec, res in runs:
             touched = getattr(res, "states_touched", S)
