@@ -182,9 +182,13 @@ def detection_chance(
             inside = np.asarray(((nxt >= lo) & (nxt <= hi)).all(axis=-1))
             nxt = np.where(inside[..., None], nxt, cells[:, None, :])
         cells, heads = nxt.reshape(-1, 3), new_h.reshape(-1)
+        # many sequences reach the same pose (a turn and its opposite): look from each once
+        pose, seq_pose = np.unique(np.column_stack([cells, heads]), axis=0, return_inverse=True)
         whale = np.rint(pos + t * vel).astype(np.int64)  # (n, 3)
-        view = camera.sees(whale[None, :, :] - cells[:, None, :], heads[:, None])
-        miss = np.repeat(miss, N_ACTIONS, axis=0) * (1.0 - camera.detection_prob * view)
+        view = camera.sees(whale[None, :, :] - pose[:, None, :3], pose[:, 3:4])
+        miss = np.repeat(miss, N_ACTIONS, axis=0) * (
+            1.0 - camera.detection_prob * view[seq_pose.reshape(-1)]
+        )
     chance = 1.0 - miss @ w  # (A^H,), first action the slowest index
     return np.asarray(chance.reshape(N_ACTIONS, -1).max(axis=1), dtype=np.float64)
 

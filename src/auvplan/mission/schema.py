@@ -343,7 +343,7 @@ class BeliefTrackerSpec(_Strict):
         "in [0, 1e6]",
     )
     look_horizon: Int = Field(
-        default=2,
+        default=3,
         ge=1,
         le=4,
         description="steps; the information bonus is the chance of a detection within this "
