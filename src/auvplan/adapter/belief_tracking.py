@@ -169,10 +169,16 @@ def detection_chance(
     with the particles moved straight along their velocity (no turns within the horizon)
     and a move that would leave `area` taken as a hover (the executive's guard)."""
     H = max(1, int(horizon))
-    pos, vel, w = belief.pos, belief.vel, belief.w
+    # the view depends on a particle only through its cells round(p + t v), t = 1..H:
+    # particles with the same cells are looked at once, with their weights summed
+    t_ahead = np.arange(1, H + 1, dtype=np.float64)[None, :, None]
+    ahead = np.rint(belief.pos[:, None, :] + t_ahead * belief.vel[:, None, :]).astype(np.int64)
+    paths, which = np.unique(ahead.reshape(belief.n, -1), axis=0, return_inverse=True)
+    w = np.bincount(which.reshape(-1), weights=belief.w, minlength=len(paths))
+    paths = paths.reshape(len(paths), H, 3)
     cells = np.asarray([vehicle], dtype=np.int64)
     heads = np.asarray([heading], dtype=np.int64)
-    miss = np.ones((1, belief.n))  # per pose sequence and particle: P(no detection so far)
+    miss = np.ones((1, len(paths)))  # per pose sequence and path: P(no detection so far)
     lo = None if area is None else np.asarray(area[0])
     hi = None if area is None else np.asarray(area[1])
     for t in range(1, H + 1):
@@ -184,7 +190,7 @@ def detection_chance(
         cells, heads = nxt.reshape(-1, 3), new_h.reshape(-1)
         # many sequences reach the same pose (a turn and its opposite): look from each once
         pose, seq_pose = np.unique(np.column_stack([cells, heads]), axis=0, return_inverse=True)
-        whale = np.rint(pos + t * vel).astype(np.int64)  # (n, 3)
+        whale = paths[:, t - 1]  # (paths, 3)
         view = camera.sees(whale[None, :, :] - pose[:, None, :3], pose[:, 3:4])
         miss = np.repeat(miss, N_ACTIONS, axis=0) * (
             1.0 - camera.detection_prob * view[seq_pose.reshape(-1)]
