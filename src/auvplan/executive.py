@@ -316,19 +316,21 @@ class Executive:
         if self.emergency:
             return
         exp = decision.expected
+        missing = [c for c in prim.needs if not vehicle.has(c)] if prim is not None else []
         if exp is not None and not outcome.reached:
             cause = self._deviation_cause(exp, decision, origin, vehicle, pushed)
             if outcome.note:
                 cause += f" ({outcome.note})"
+            if missing and self._started:  # both at once: the replan hears both
+                cause += f"; {vehicle.failed_text(missing)}"
             if self.replan_enabled:
                 self.pending = Failure(cause)
             elif prim is not None:
                 prim.on_deviation()
         if prim is not None and self._started and self.pending is None:
-            missing = [c for c in prim.needs if not vehicle.has(c)]
             if missing:
                 self.pending = Failure(
-                    f"capability check failed for {prim.describe()}: {', '.join(missing)} failed"
+                    f"capability check failed for {prim.describe()}: {vehicle.failed_text(missing)}"
                 )
 
     @staticmethod

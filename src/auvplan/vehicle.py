@@ -88,6 +88,18 @@ class VehicleState:
         default_factory=lambda: dict.fromkeys(DEFAULT_CAPABILITIES, True)
     )
     mode: Mode = Mode.OFF
+    thruster_health: tuple[float, ...] | None = None
+    """The fraction of its thrust each thruster gives, as the vehicle believes it (None:
+    all whole); a ``thruster_fails`` event sets it (mission/events/thruster_fails.py)."""
+    speed_factor: float = 1.0
+    """How much of the cruise speed the thrusters left still give, in [0, 1]: a forward
+    move takes Δt / speed_factor (continuous mode); the planner's cost of a move scales
+    by 1 / speed_factor."""
+    camera_range_factor: float = 1.0
+    """The water's visibility as the camera measures it: its range is this times the
+    nominal one (``visibility_changes``)."""
+    failure_notes: dict[str, str] = field(default_factory=dict)
+    """Why a capability failed, where an event knows more than its name."""
 
     @property
     def heading_name(self) -> str:
@@ -98,3 +110,8 @@ class VehicleState:
 
     def failed_capabilities(self) -> list[str]:
         return sorted(k for k, ok in self.capabilities.items() if not ok)
+
+    def failed_text(self, names: list[str]) -> str:
+        """ "a, b failed", with the notes of those that have one in brackets."""
+        notes = [f"{n}: {self.failure_notes[n]}" for n in names if n in self.failure_notes]
+        return f"{', '.join(names)} failed" + (f" ({'; '.join(notes)})" if notes else "")

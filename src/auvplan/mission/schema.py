@@ -18,22 +18,33 @@ import math
 import reprlib
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 
 import yaml
 from pydantic import (
-    BaseModel,
     BeforeValidator,
-    ConfigDict,
     Field,
     Strict,
     ValidationError,
     ValidationInfo,
     field_validator,
-    model_validator,
 )
 
 from auvplan.errors import AuvplanError
+from auvplan.mission.events.base import EventSpec
+from auvplan.mission.events.registry import EVENT_SPECS
+from auvplan.mission.fields import (
+    MAX_STEPS,
+    Box,
+    CapabilityName,
+    Coordinate,
+    CurrentSpec,
+    Int,
+    Point,
+    Probability,
+    Real,
+    _Strict,
+)
 from auvplan.mission.primitives.registry import PRIMITIVES
 
 if TYPE_CHECKING:
@@ -46,8 +57,6 @@ MAX_FILE_BYTES = 1 << 20  # 1 MiB: a mission file is a few kB of YAML
 MAX_DEPTH = 64  # mappings and lists nested in each other (the schema needs 6)
 MAX_VALUES = 100_000  # values in a file, an alias counted as all the values it stands for
 MAX_INT_CHARS = 100  # characters of one integer in a file
-MAX_STEPS = 1_000_000  # any count of steps (115 days of 10 s steps)
-MAX_COORDINATE = 10_000  # |coordinate| of a cell (the geometry check wants it in the world)
 MAX_POINTS = 10_000  # waypoints of a pipeline or a whale path; primitives of a plan
 MAX_ITEMS = 1_000  # obstacles, currents, events
 MAX_PATH_CELLS = 100_000  # cells along a pipeline, or along a whale's path
@@ -56,25 +65,14 @@ MAX_REWARD = 1e6  # |value| of one reward term
 SHOW_PROBLEMS = 20  # problems listed in one message; the rest are counted
 SHOW_CHARS = 100  # characters of a value quoted in a message
 
-Coordinate = Annotated[int, Strict(), Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
-Point = tuple[Coordinate, Coordinate, Coordinate]
 Heading = Literal["N", "E", "S", "W"]
-Direction = Literal["+x", "-x", "+y", "-y", "up", "down"]
-Int = Annotated[int, Strict()]  # no booleans, floats or strings
-Real = Annotated[float, Strict()]  # an int or a float; no booleans or strings
-Probability = Annotated[float, Strict(), Field(ge=0.0, le=1.0)]
 Reward = Annotated[float, Strict(), Field(ge=-MAX_REWARD, le=MAX_REWARD)]
 Steps = Annotated[int, Strict(), Field(ge=1, le=MAX_STEPS)]
-CapabilityName = Annotated[str, Field(min_length=1, max_length=100)]
 Band = Annotated[int, Strict(), Field(ge=0, le=12)]  # the window check says the rest
 
 
 class MissionError(AuvplanError):
     """A mission file is invalid; the message names the field path and the value."""
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def _lazy_spec(module: str, name: str) -> Callable[[Any], Any]:
@@ -122,29 +120,6 @@ CellSize = Annotated[float, Strict(), Field(gt=0.0, le=1000.0)]
 _REWARD_RANGE = "; in [-1e6, 1e6]"
 _STEPS_RANGE = f"; an int in [1, {MAX_STEPS:,}]"
 _CELL = "a cell coordinate; in [0, the world's size on its axis)"
-
-
-class Box(_Strict):
-    """An inclusive box of cells, lo..hi on each axis."""
-
-    lo: Point = Field(description="the low corner, a cell inside the world")
-    hi: Point = Field(description="the high corner, a cell inside the world, >= lo")
-
-    @model_validator(mode="after")
-    def _ordered(self) -> Box:
-        for axis in range(3):
-            if self.lo[axis] > self.hi[axis]:
-                raise ValueError(f"lo {list(self.lo)} must not exceed hi {list(self.hi)}")
-        return self
-
-    @property
-    def volume(self) -> int:
-        """The number of cells in the box."""
-        return (
-            (self.hi[0] - self.lo[0] + 1)
-            * (self.hi[1] - self.lo[1] + 1)
-            * (self.hi[2] - self.lo[2] + 1)
-        )
 
 
 class World(_Strict):
@@ -404,59 +379,10 @@ class WhaleMission(_Strict):
         return band
 
 
-class CurrentSpec(Box):
-    direction: Direction
-    strength: Probability = Field(description="push probability per step; in [0, 1]")
-    speed_mps: Real | None = Field(
-        default=None,
-        ge=0.0,
-        le=10.0,
-        description="continuous mode: the flow's speed in m/s (default strength * "
-        "cell_size_m / step_seconds); grid mode ignores it; in [0, 10]",
-    )
-    name: str = Field(
-        default="current", max_length=200, description="a label; at most 200 characters"
-    )
-
-
-class _EventBase(_Strict):
-    at_step: Int | None = Field(
-        default=None, ge=0, le=MAX_STEPS, description="an int in [0, max_steps)"
-    )
-    on_enter: Box | None = None
-
-    @model_validator(mode="after")
-    def _trigger(self) -> _EventBase:
-        if (self.at_step is None) == (self.on_enter is None):
-            raise ValueError("an event needs exactly one trigger: at_step or on_enter")
-        return self
-
-
-class CurrentAppears(_EventBase):
-    kind: Literal["current_appears"]
-    current: CurrentSpec
-
-
-class ObstacleAppears(_EventBase):
-    kind: Literal["obstacle_appears"]
-    obstacle: Box
-
-
-class SensorFails(_EventBase):
-    kind: Literal["camera_fails", "sonar_fails", "capability_fails"]
-    capability: CapabilityName | None = Field(
-        default=None, description="capability_fails: its name, 1 to 100 characters"
-    )
-
-
-class BatteryDrops(_EventBase):
-    kind: Literal["battery_drops"]
-    to_wh: Real = Field(ge=0.0, le=1e6, description="Wh; in [0, vehicle.battery_wh]")
-
-
-Event = Annotated[
-    CurrentAppears | ObstacleAppears | SensorFails | BatteryDrops, Field(discriminator="kind")
-]
+if TYPE_CHECKING:
+    Event = EventSpec
+else:  # one spec a kind, from the events' registry: a new kind needs no line here
+    Event = Annotated[Union[EVENT_SPECS], Field(discriminator="kind")]  # noqa: UP007
 
 
 if TYPE_CHECKING:
@@ -1003,7 +929,7 @@ def _check_obstacles(m: MissionFile, problems: list[str]) -> None:
     """All obstacles together block at most MAX_OBSTACLE_CELLS cells (the world model lists
     each); no key point (the start, a pipeline waypoint) lies inside a charted obstacle."""
     charted = sum(ob.volume for ob in m.world.obstacles)
-    appearing = sum(ev.obstacle.volume for ev in m.events if isinstance(ev, ObstacleAppears))
+    appearing = sum(ev.blocked_cells() for ev in m.events)
     if charted > MAX_OBSTACLE_CELLS:
         problems.append(
             f"world.obstacles: they cover {charted:,} cells; at most {MAX_OBSTACLE_CELLS:,}"
@@ -1071,39 +997,14 @@ def _check_whale(m: MissionFile, inside: Any, problems: list[str]) -> None:
 
 
 def _check_event(ev: Any, i: int, m: MissionFile, inside: Any, problems: list[str]) -> None:
+    """The trigger's checks, then the kind's own (its module in mission/events/)."""
     where = f"events[{i}]"
     if ev.on_enter is not None:
         inside(ev.on_enter.lo, f"{where}.on_enter.lo")
         inside(ev.on_enter.hi, f"{where}.on_enter.hi")
     if ev.at_step is not None and ev.at_step >= m.max_steps:
         problems.append(f"{where}.at_step: {ev.at_step} is not before max_steps ({m.max_steps})")
-    if isinstance(ev, CurrentAppears):
-        inside(ev.current.lo, f"{where}.current.lo")
-        inside(ev.current.hi, f"{where}.current.hi")
-    elif isinstance(ev, ObstacleAppears):
-        inside(ev.obstacle.lo, f"{where}.obstacle.lo")
-        inside(ev.obstacle.hi, f"{where}.obstacle.hi")
-    elif isinstance(ev, SensorFails):
-        _check_sensor_event(ev, where, m, problems)
-    elif isinstance(ev, BatteryDrops) and ev.to_wh > m.vehicle.battery_wh:
-        problems.append(
-            f"{where}.to_wh: {ev.to_wh} exceeds the battery capacity {m.vehicle.battery_wh}"
-        )
-
-
-def _check_sensor_event(ev: SensorFails, where: str, m: MissionFile, problems: list[str]) -> None:
-    if ev.kind == "capability_fails" and not ev.capability:
-        problems.append(f"{where}.capability: capability_fails needs the capability's name")
-    elif ev.kind == "capability_fails" and ev.capability not in capabilities(m):
-        names = _cut(", ".join(sorted(capabilities(m))), 300)
-        problems.append(
-            f"{where}.capability: the vehicle has no capability {_show(ev.capability)} "
-            f"(it has: {names})"
-        )
-    if ev.kind == "camera_fails" and m.vehicle.sensors.camera is None:
-        problems.append(f"{where}: camera_fails, but vehicle.sensors.camera is not fitted")
-    if ev.kind == "sonar_fails" and m.vehicle.sensors.imaging_sonar is None:
-        problems.append(f"{where}: sonar_fails, but vehicle.sensors.imaging_sonar is not fitted")
+    ev.check(where, m, inside, problems)
 
 
 BASE_CAPABILITIES = ("thrusters", "camera", "imaging_sonar", "pressure_sensor", "imu")

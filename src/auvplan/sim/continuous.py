@@ -40,7 +40,17 @@ nominal next cell) and the target yaw ψ* (the expected heading's, else the head
   and drifts sideways without station keeping.
 
 A manoeuvre that reaches its target early holds station there for the rest of the step,
-so every step lasts Δt of simulated time and the run log's ``duration_s`` is steps · Δt.
+so every step lasts Δt of simulated time and the run log's ``duration_s`` is steps · Δt;
+but for a slowed vehicle. After a ``thruster_fails`` event the vehicle's speed factor
+f = min(1, v_surge(h) / v_cruise) (mission/events/thruster_fails.py) is below 1 when the
+thrusters left cannot give the cruise speed the manoeuvres fly a cell with: a forward step
+then lasts Δt / f (rounded up to whole control periods; f = 0, the thrusters lost, keeps
+Δt: the capability check surfaces the vehicle) with the LOS speed capped at
+f · v_cruise, so the move still reaches its cell, later and at more energy.
+
+Faults. The truth's thruster health goes into the model, the vehicle's believed health
+into the autopilot (which reallocates), as events set them; the camera sees within its
+range times the water's visibility factor k(t).
 
 Contact. Before a period's new state is accepted, the cell containing the new position is
 checked: a position in a blocked cell, off the map or in the whale's cell is refused; the
@@ -96,10 +106,10 @@ from auvplan.control.autopilot import Autopilot
 from auvplan.control.los import LosGuidance
 from auvplan.control.spec import ControllersSpec
 from auvplan.dynamics import DynamicsSpec, Nav, VehicleModel, wrap_angle
-from auvplan.mission.events import apply_event, due_events
+from auvplan.mission.events import EventWorld, apply_event, due_events, sense_conditions
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import PlannedStep
-from auvplan.mission.schema import CurrentAppears, CurrentSpec
+from auvplan.mission.schema import CurrentSpec
 from auvplan.ocean import BoxCurrent, FieldSum, box_current
 from auvplan.sensors import Navigation
 from auvplan.sim.stepper import FiredEvent, StepOutcome
@@ -172,6 +182,7 @@ class ContinuousStepper:
     believed: BelievedCurrentField
     fired: set[int] = field(default_factory=set)
     samples: list[dict[str, float]] = field(default_factory=list)
+    _health: tuple[tuple[float, ...] | None, tuple[float, ...] | None] = (None, None)
 
     @classmethod
     def for_mission(cls, mission: Mission) -> ContinuousStepper:
@@ -214,15 +225,28 @@ class ContinuousStepper:
         """Fire the events due at `step` (WorldStepper's rule); a current that appears
         also flows in the ocean from now on."""
         events = self.mission.spec.events
+        world = EventWorld(self.truth, vehicle, self.mission, step, self.duration_s)
         out = []
         for i in due_events(events, self.fired, step, vehicle.cell):
             self.fired.add(i)
             ev = events[i]
-            out.append(FiredEvent(i, ev.kind, apply_event(ev, self.truth, vehicle)))
-            if isinstance(ev, CurrentAppears):
-                cur = current_field(ev.current, self.frame, self.energy.step_seconds)
-                self.ocean = FieldSum((*self.ocean.fields, cur))
+            out.append(FiredEvent(i, ev.kind, apply_event(ev, world)))
+        for spec in world.new_flows:
+            cur = current_field(spec, self.frame, self.energy.step_seconds)
+            self.ocean = FieldSum((*self.ocean.fields, cur))
+        sense_conditions(world)
+        self._sync_health(vehicle)
         return out
+
+    def _sync_health(self, vehicle: VehicleState) -> None:
+        """The truth's thruster health into the model, the vehicle's belief into the
+        autopilot (which reallocates over the thrusters left), when they changed."""
+        true_h, believed = self.truth.thruster_health, vehicle.thruster_health
+        if true_h is not None and true_h != self._health[0]:
+            self.model.set_health(true_h)
+        if believed is not None and believed != self._health[1]:
+            self.autopilot.set_health(believed)
+        self._health = (true_h, believed)
 
     # ------------------------------------------------------------------ sensing
     def sees_target(
@@ -233,12 +257,14 @@ class ContinuousStepper:
         rng: np.random.Generator,
     ) -> bool:
         """One look of the camera at the target (the whale at its cell's centre, metres)
-        from the vehicle's pose: ``Camera.metric(cell_size_m)`` (the same view cone)."""
+        from the vehicle's pose: ``Camera.metric(cell_size_m)`` (the same view cone), its
+        range scaled by the water's visibility factor k(t) (``visibility_changes``)."""
         if target is None:
             return False
         nav = self.model.nav()
+        k = self.truth.visibility.factor(self.duration_s)
         return camera.metric(self.frame.cell_size_m).perceive(
-            (nav.x, nav.y, nav.z), nav.psi, self.frame.cell_centre(target), rng
+            (nav.x, nav.y, nav.z), nav.psi, self.frame.cell_centre(target), rng, visibility=k
         )
 
     @property
@@ -263,11 +289,14 @@ class ContinuousStepper:
         s = self.frame.cell_size_m
         tx, ty, tz = (float(c) * s for c in target_cell)
         yaw_t = yaw_of_heading(target_heading)
-        law = self._law(action, tx, ty, tz, yaw_t)
+        slow = action == SimpleAction.FORWARD and 0.0 < vehicle.speed_factor < 1.0
+        cruise = self.autopilot.spec.los.cruise_speed_ms
+        law = self._law(action, tx, ty, tz, yaw_t, cruise * vehicle.speed_factor if slow else None)
 
         m, ap = self.model, self.autopilot
         period = ap.period_s
-        n = round(self.energy.step_seconds / period)
+        seconds = self.energy.step_seconds / (vehicle.speed_factor if slow else 1.0)
+        n = math.ceil(seconds / period - 1e-9)
         every = max(1, round(SAMPLE_EVERY_S / period))
         start = m.nav()
         e0 = m.energy_wh
@@ -339,7 +368,13 @@ class ContinuousStepper:
         )
 
     def _law(
-        self, action: int, tx: float, ty: float, tz: float, yaw_t: float
+        self,
+        action: int,
+        tx: float,
+        ty: float,
+        tz: float,
+        yaw_t: float,
+        speed_ms: float | None = None,
     ) -> Callable[[Nav], Any]:
         """The control law of the action's manoeuvre (module docstring)."""
         ap = self.autopilot
@@ -352,7 +387,7 @@ class ContinuousStepper:
 
                 def forward(nav: Nav) -> Any:
                     if not arrived[0]:
-                        thrust, st = ap.follow(nav, guidance, depth_m=tz)
+                        thrust, st = ap.follow(nav, guidance, depth_m=tz, speed_ms=speed_ms)
                         if not st.finished:
                             return thrust
                         arrived[0] = True

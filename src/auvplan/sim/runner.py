@@ -17,6 +17,8 @@ section of the log.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter, ProgressFactory
@@ -163,6 +165,8 @@ class Simulation:
                 )
             if self.log.step_records:
                 self.log.step_records[-1].whale_perceived = True
+        if v.camera_range_factor != 1.0:  # the range the vehicle believes, in turbid water
+            camera = replace(camera, range_cells=camera.range_cells * v.camera_range_factor)
         self.model.observe_whale(camera, v.cell, v.heading, whale if detected else None, step)
         self.executive.observed_target(self.model, step, detected)
 

@@ -4,7 +4,8 @@ the Gymnasium environments alike.
 A step is, in this order (docs/architecture.md, "One simulation step"):
 
 1. ``fire_events(step, vehicle)``: the scripted events due now (``at_step``, or
-   ``on_enter`` of the vehicle's cell) change the truth or the vehicle;
+   ``on_enter`` of the vehicle's cell) change the truth or the vehicle, then the vehicle
+   senses what lasts (mission/events/: the water's visibility);
 2. ``move(vehicle, action, step, rng)``: the truth applies the simple action (a move out
    of the grid, into a blocked cell or into the whale's cell stays put), then the current
    at the cell the vehicle left pushes it with probability ``strength``; the battery pays
@@ -27,12 +28,18 @@ reads the judgement and has one rule for both.
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
 
-from auvplan.mission.events import EventEffect, apply_event, due_events
+from auvplan.mission.events import (
+    EventEffect,
+    EventWorld,
+    apply_event,
+    due_events,
+    sense_conditions,
+)
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import PlannedStep
 from auvplan.vehicle import EnergyModel, VehicleState
@@ -140,10 +147,12 @@ class WorldStepper:
     def fire_events(self, step: int, vehicle: VehicleState) -> list[FiredEvent]:
         """Fire the events due at `step` with the vehicle where it is; each fires once."""
         events = self.mission.spec.events
+        world = EventWorld(self.truth, vehicle, self.mission, step, self.duration_s)
         out = []
         for i in due_events(events, self.fired, step, vehicle.cell):
             self.fired.add(i)
-            out.append(FiredEvent(i, events[i].kind, apply_event(events[i], self.truth, vehicle)))
+            out.append(FiredEvent(i, events[i].kind, apply_event(events[i], world)))
+        sense_conditions(world)
         return out
 
     @property
@@ -154,7 +163,11 @@ class WorldStepper:
     def sees_target(
         self, camera: Camera, vehicle: VehicleState, target: Cell | None, rng: np.random.Generator
     ) -> bool:
-        """One look of the camera at the target from the vehicle's cell and heading."""
+        """One look of the camera at the target from the vehicle's cell and heading, its
+        range scaled by the water's visibility (``visibility_changes``)."""
+        k = self.truth.visibility.factor(self.duration_s)
+        if k != 1.0:
+            camera = replace(camera, range_cells=camera.range_cells * k)
         return camera.perceive(vehicle.cell, vehicle.heading, target, rng)
 
     def move(

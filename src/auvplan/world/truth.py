@@ -2,7 +2,8 @@
 
 The mission adapter never reads this object: it plans on the vehicle's
 :class:`~auvplan.world.model.WorldModel`. Scripted events change the truth while a mission
-runs (a current appears, an obstacle is dropped on the track).
+runs (a current appears, an obstacle is dropped on the track, a thruster loses thrust, the water
+turns turbid: ``thruster_health``, ``visibility``).
 
 Blocked cells are an :class:`~auvplan.world.occupancy.Occupancy` (one bool per cell, the
 API of a set), filled box by box from the obstacles, never cell by cell.
@@ -14,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from auvplan.sensors.camera import CLEAR_WATER, Visibility
 from auvplan.world.grid import Cell, Grid, action_effect
 from auvplan.world.objects import Current, Obstacle, Pipeline, Whale
 from auvplan.world.occupancy import OccupancyField
@@ -38,6 +40,8 @@ class WorldTruth:
     obstacles: list[Obstacle] = field(default_factory=list)
     whale: Whale | None = None
     blocked: OccupancyField = OccupancyField()  # noqa: RUF009 - a descriptor: converts sets
+    thruster_health: tuple[float, ...] | None = None  # None: every thruster whole
+    visibility: Visibility = CLEAR_WATER  # the water's, over simulated seconds
 
     def __post_init__(self) -> None:
         for ob in self.obstacles:

@@ -198,7 +198,7 @@ class Primitive:
         initialized, and the battery to do it and still surface with the reserve."""
         missing = [c for c in self.needs if not vehicle.has(c)]
         if missing:
-            return f"capability check failed for {self.describe()}: {', '.join(missing)} failed"
+            return f"capability check failed for {self.describe()}: {vehicle.failed_text(missing)}"
         if not self.runs_when_off and vehicle.mode == Mode.OFF:
             return f"capability check failed for {self.describe()}: vehicle not initialized"
         return self.energy_problem(vehicle, ctx)
