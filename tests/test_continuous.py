@@ -75,7 +75,11 @@ def test_every_bundled_scenario_runs_in_continuous_mode(name: str) -> None:
     log = crun(name)
     assert log.dynamics == "continuous" and log.steps > 0
     step_s = mission.spec.vehicle.energy.step_seconds
-    assert log.duration_s == pytest.approx(log.steps * step_s)
+    slowed = any(e.data.get("speed_factor", 1.0) < 1.0 for e in log.events)
+    if slowed:  # a thruster lost: forward moves last Δt / speed_factor
+        assert log.duration_s > log.steps * step_s
+    else:
+        assert log.duration_s == pytest.approx(log.steps * step_s)
     # sampled at least once a second, from t = 0 to the end
     t = [p["t"] for p in log.samples]
     assert t[0] == 0.0 and t[-1] == pytest.approx(log.duration_s)

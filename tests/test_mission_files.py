@@ -623,6 +623,8 @@ def test_the_json_schema_has_the_top_level_properties() -> None:
         "sonar_fails",
         "capability_fails",
         "battery_drops",
+        "thruster_fails",
+        "visibility_changes",
     }
 
 

@@ -331,6 +331,8 @@ class ContinuousStepper:
                         blocked, blocked_cell = True, new_cell  # contact with an obstacle
             if (k + 1) % every == 0:
                 self._sample(m.nav())
+        if n % every:  # a slowed step: its end is sampled too (at least once a second)
+            self._sample(m.nav())
         end = m.nav()
         duration = m.time_s - t0
         energy_wh = max(0.0, m.energy_wh - e0)

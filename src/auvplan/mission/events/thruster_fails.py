@@ -64,7 +64,8 @@ def _dynamics(m: MissionFile) -> DynamicsSpec:
 class ThrusterFails(EventSpec):
     kind: Literal["thruster_fails"]
     thruster: ThrusterName | ThrusterIndex = Field(
-        description="a thruster of vehicle.dynamics.thrusters, by name or index"
+        description="a thruster of vehicle.dynamics.thrusters: its name (1 to 64 "
+        "characters) or its index, an int in [0, 31] below the number of thrusters"
     )
     remaining: Real = Field(
         default=0.0,
