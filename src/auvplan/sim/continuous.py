@@ -126,6 +126,7 @@ __all__ = [
     "HEADING_TOLERANCE_RAD",
     "STALL_TOLERANCE",
     "ContinuousStepper",
+    "Flight",
     "felt_push",
 ]
 
@@ -162,6 +163,28 @@ def current_field(spec: CurrentSpec, frame: MapFrame, step_seconds: float) -> Bo
         strength=None if spec.speed_mps is not None else spec.strength,
         speed_mps=spec.speed_mps,
     )
+
+
+@dataclass(frozen=True)
+class Flight:
+    """What :meth:`ContinuousStepper.advance` did: the navigation state at the `start` and
+    the `end`, the map `cells` the vehicle was in, in order (the first is where it started;
+    one entry per cell entered), the `blocked_cell` it touched (None: no contact), the
+    electrical energy [Wh] and the simulated time [s] it took, and the raw current sample
+    `felt` over it [m/s] (the current observer's)."""
+
+    start: Nav
+    end: Nav
+    cells: tuple[Cell, ...]
+    blocked_cell: Cell | None
+    energy_wh: float
+    duration_s: float
+    felt: tuple[float, float, float]
+
+    @property
+    def cell(self) -> Cell:
+        """The map cell at the end."""
+        return self.cells[-1]
 
 
 @dataclass
@@ -293,54 +316,13 @@ class ContinuousStepper:
         cruise = self.autopilot.spec.los.cruise_speed_ms
         law = self._law(action, tx, ty, tz, yaw_t, cruise * vehicle.speed_factor if slow else None)
 
-        m, ap = self.model, self.autopilot
-        period = ap.period_s
+        period = self.autopilot.period_s
         seconds = self.energy.step_seconds / (vehicle.speed_factor if slow else 1.0)
-        n = math.ceil(seconds / period - 1e-9)
-        every = max(1, round(SAMPLE_EVERY_S / period))
-        start = m.nav()
-        e0 = m.energy_wh
-        t0 = m.time_s
-        through = [0.0, 0.0, 0.0]
-        blocked = False
-        blocked_cell: Cell | None = None
-        cell = origin
-        for k in range(n):
-            nav = m.nav()
-            cmd = law(nav)
-            vc = self.ocean.velocity_at(nav.x, nav.y, nav.z, m.time_s)
-            c, sn = math.cos(nav.psi), math.sin(nav.psi)
-            through[0] += (nav.u * c - nav.v * sn - vc[0]) * period
-            through[1] += (nav.u * sn + nav.v * c - vc[1]) * period
-            through[2] += (nav.w - vc[2]) * period
-            saved = m.state()
-            m.step(cmd, vc, period)
-            y = m.y
-            nxt = self.frame.containing_cell(y[0:3])
-            new_cell = (int(nxt[0]), int(nxt[1]), int(nxt[2]))
-            if new_cell != cell:
-                if self.truth.free(new_cell, step):
-                    cell = new_cell
-                else:  # refused: back where it was, at rest; the energy is spent
-                    energy = float(y[-1])
-                    saved[4:8] = 0.0
-                    saved[-1] = energy
-                    m.set_state(saved)
-                    grid = self.truth.grid
-                    if grid.contains(new_cell) and new_cell in self.truth.blocked:
-                        blocked, blocked_cell = True, new_cell  # contact with an obstacle
-            if (k + 1) % every == 0:
-                self._sample(m.nav())
-        if n % every:  # a slowed step: its end is sampled too (at least once a second)
-            self._sample(m.nav())
-        end = m.nav()
-        duration = m.time_s - t0
-        energy_wh = max(0.0, m.energy_wh - e0)
-        vehicle.cell = cell
-        vehicle.heading = int(heading_of_yaw(end.psi))
-        vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy_wh)
-
-        felt = self._fix(end, m.time_s, tuple(v / duration for v in through))
+        flight = self.advance(vehicle, law, math.ceil(seconds / period - 1e-9), step)
+        start, end = flight.start, flight.end
+        energy_wh, cell = flight.energy_wh, flight.cell
+        blocked, blocked_cell = flight.blocked_cell is not None, flight.blocked_cell
+        duration, felt = flight.duration_s, flight.felt
         pushed, strength = felt_push(felt, s, self.energy.step_seconds)
         along, cross, planned = _track(start, (tx, ty, tz), end)
         yaw_err = abs(wrap_angle(end.psi - yaw_t))
@@ -368,6 +350,69 @@ class ContinuousStepper:
             note=note,
             blocked_cell=blocked_cell,
         )
+
+    def advance(
+        self,
+        vehicle: VehicleState,
+        law: Callable[[Nav], Any],
+        periods: int,
+        step: int,
+    ) -> Flight:
+        """Advance the truth by `periods` control periods: each period the control law
+        `law` reads the navigation state and returns the thrust commands [N], which the
+        model integrates with the local current held; a new position in a cell that is not
+        free at mission step `step` is refused (module docstring, "Contact"). Then the
+        vehicle's cell, heading and battery follow the model, and the navigation fix feeds
+        the current observer. The one loop that moves the continuous vehicle: ``move``
+        flies a simple action's manoeuvre through it, the Gymnasium environment
+        (gym/pipeline_continuous_env.py) its agent's thrusts or setpoints."""
+        m = self.model
+        period = self.autopilot.period_s
+        every = max(1, round(SAMPLE_EVERY_S / period))
+        start = m.nav()
+        e0 = m.energy_wh
+        t0 = m.time_s
+        through = [0.0, 0.0, 0.0]
+        blocked_cell: Cell | None = None
+        cell = vehicle.cell
+        cells = [cell]
+        for k in range(periods):
+            nav = m.nav()
+            cmd = law(nav)
+            vc = self.ocean.velocity_at(nav.x, nav.y, nav.z, m.time_s)
+            c, sn = math.cos(nav.psi), math.sin(nav.psi)
+            through[0] += (nav.u * c - nav.v * sn - vc[0]) * period
+            through[1] += (nav.u * sn + nav.v * c - vc[1]) * period
+            through[2] += (nav.w - vc[2]) * period
+            saved = m.state()
+            m.step(cmd, vc, period)
+            y = m.y
+            nxt = self.frame.containing_cell(y[0:3])
+            new_cell = (int(nxt[0]), int(nxt[1]), int(nxt[2]))
+            if new_cell != cell:
+                if self.truth.free(new_cell, step):
+                    cell = new_cell
+                    cells.append(cell)
+                else:  # refused: back where it was, at rest; the energy is spent
+                    energy = float(y[-1])
+                    saved[4:8] = 0.0
+                    saved[-1] = energy
+                    m.set_state(saved)
+                    grid = self.truth.grid
+                    if grid.contains(new_cell) and new_cell in self.truth.blocked:
+                        blocked_cell = new_cell  # contact with an obstacle
+            if (k + 1) % every == 0:
+                self._sample(m.nav())
+        if periods % every:  # a slowed or short step: its end is sampled too
+            self._sample(m.nav())
+        end = m.nav()
+        duration = m.time_s - t0
+        energy_wh = max(0.0, m.energy_wh - e0)
+        vehicle.cell = cell
+        vehicle.heading = int(heading_of_yaw(end.psi))
+        vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy_wh)
+        felt = self._fix(end, m.time_s, tuple(v / duration for v in through))
+        return Flight(start, end, tuple(cells), blocked_cell, energy_wh, duration, felt)
 
     def _law(
         self,
