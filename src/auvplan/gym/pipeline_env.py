@@ -94,9 +94,8 @@ from auvplan.adapter.pipeline import (
     PipelineRewardSpec,
     SensorLevels,
     build_pipeline_mdp,
-    leg_done,
-    transition_reward,
 )
+from auvplan.adapter.pipeline_reward import cells_reward, step_reward
 from auvplan.mdp import TabularMDP
 from auvplan.mission.mission import Mission, load_mission
 from auvplan.mission.schema import (
@@ -529,7 +528,6 @@ class PipelineTrackingEnv(MissionEnv):
         self.sensor: SensorLevels | None = sensor
         self.phase = 0
         self.failure: str | None = None
-        self._reward_cache: dict[tuple[Any, ...], float] = {}
         self._pmdp: PipelineMDP | None = None
         self.observation_space: spaces.Space[Any]
         if observation == "discrete":
@@ -620,14 +618,11 @@ class PipelineTrackingEnv(MissionEnv):
             return self._obs(), 0.0, True, False, self._info(0.0, [])
         sensor = self.sensor
         assert sensor is not None
-        before, phase = self.vehicle.cell, self.phase
+        before = self.vehicle.cell
         outcome, energy = self._move(a)
-        cells = np.asarray([outcome.cell], dtype=np.int64)
-        advance = bool(leg_done(self.pipeline, sensor.view, phase, cells)[0])
-        reward = self.transition_reward(phase, before, outcome.cell, sensor)
-        reward -= self.rewards.energy_per_wh * energy
-        if advance:
-            self.phase = phase + 1
+        reward, self.phase = step_reward(
+            self.pipeline, sensor, self.rewards, self.phase, (before, outcome.cell), energy
+        )
         self.t += 1
         fired = self._fire_events()
         self.sensor = self.adapter.sensor_levels(self.vehicle)
@@ -641,13 +636,9 @@ class PipelineTrackingEnv(MissionEnv):
     ) -> float:
         """r(p, s, s') of the adapter's pipeline MDP for one realised transition, energy
         aside: :func:`auvplan.adapter.pipeline.transition_reward`, the function the MDP's
-        rows are built from (memoised)."""
-        key = (phase, before, after, sensor)
-        r = self._reward_cache.get(key)
-        if r is None:
-            r = transition_reward(self.pipeline, sensor, self.rewards, phase, before, after)
-            self._reward_cache[key] = r
-        return r
+        rows are built from (the step's reward is :func:`auvplan.adapter.pipeline_reward.
+        step_reward` of it, minus the energy)."""
+        return cells_reward(self.pipeline, sensor, self.rewards, phase, (before, after))[0]
 
     @property
     def pipeline_done(self) -> bool:
