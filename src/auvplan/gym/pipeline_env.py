@@ -103,7 +103,7 @@ from auvplan.mission.schema import (
     PipelineMission,
     parse_mission,
 )
-from auvplan.sim.stepper import WorldStepper
+from auvplan.sim.stepper import Stepper, WorldStepper
 from auvplan.vehicle import Mode, VehicleState
 from auvplan.world.grid import (
     HEADING_NAMES,
@@ -251,12 +251,12 @@ class MissionEnv(gym.Env[Any, np.int64]):
         self.grid = mission.grid
         self.energy = mission.energy
         self.max_steps = mission.spec.max_steps
-        self.action_space: spaces.Discrete = spaces.Discrete(N_ACTIONS)
+        self.action_space: spaces.Space[Any] = spaces.Discrete(N_ACTIONS)
         self._new_run(mission.spec.world.start, heading_index(mission.spec.world.start_heading))
 
     # ------------------------------------------------------------------ episode state
     def _new_run(self, start: Cell, heading: int) -> None:
-        self.stepper = WorldStepper.for_mission(self.mission)
+        self.stepper: Stepper = WorldStepper.for_mission(self.mission)
         self.truth: WorldTruth = self.stepper.truth
         self.model: WorldModel = self.mission.new_world_model()
         self.vehicle: VehicleState = self.mission.new_vehicle()

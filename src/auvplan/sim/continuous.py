@@ -208,13 +208,19 @@ class ContinuousStepper:
     _health: tuple[tuple[float, ...] | None, tuple[float, ...] | None] = (None, None)
 
     @classmethod
-    def for_mission(cls, mission: Mission) -> ContinuousStepper:
+    def for_mission(
+        cls, mission: Mission, pose: tuple[float, float, float, float] | None = None
+    ) -> ContinuousStepper:
+        """A stepper over a fresh truth of `mission`, the vehicle at rest at `pose`
+        (x, y, z, ψ; a point of the start cell) or, by default, at the start cell's
+        centre facing the start heading."""
         spec = mission.spec
         frame = mission.frame
         dyn = spec.vehicle.dynamics or DynamicsSpec()
         ctl = spec.vehicle.controllers or ControllersSpec()
-        start = frame.cell_centre(spec.world.start)
-        pose = (*start.tolist(), yaw_of_heading(mission.new_vehicle().heading))
+        if pose is None:
+            start = frame.cell_centre(spec.world.start)
+            pose = (*start.tolist(), yaw_of_heading(mission.new_vehicle().heading))
         model = VehicleModel(dyn, pose)
         energy = mission.energy
         fields: list[Any] = [current_field(c, frame, energy.step_seconds) for c in spec.currents]
