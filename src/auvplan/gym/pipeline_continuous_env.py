@@ -21,9 +21,13 @@ thrust = a · max_thrust (200 N), held for the step.
 
 ``action="setpoints"``: ``Box(-1, 1, (3,))``, the autopilot's setpoints
 (:meth:`auvplan.control.autopilot.Autopilot.heading_depth_speed`, every control period of
-the step): heading ψ_d = π a_0 (from east, counter-clockwise), depth z_d = (a_1 + 1) / 2 ·
-z_max (z_max the deepest cell centre), surge speed u_d = a_2 · u_max (``max_speed``'s
-surge, 1 m/s; negative is astern).
+the step), in the frame of the current leg, as LOS guidance gives its own (ψ_d = α -
+atan(e / Δ)): heading ψ_d = α + π a_0 (α the leg's direction, from east,
+counter-clockwise), depth z_d = clip(z_leg + a_1 z_max, 0, z_max) (z_leg the depth of the
+leg's end, z_max the deepest cell centre), surge speed u_d = a_2 u_max (``max_speed``'s
+surge, 1 m/s; negative is astern). Setpoints relative to the leg, like the observation's
+geometry, make a policy independent of the pipeline's orientation: what it learnt on one
+leg holds on the next.
 
 ## Observation Space
 
@@ -300,8 +304,10 @@ class PipelineTrackingContinuousEnv(PipelineTrackingEnv):
             cmd = a * self.max_thrust
             return lambda nav: cmd
         ap = self.sim.autopilot
-        psi_d = math.pi * float(a[0])
-        z_d = 0.5 * (float(a[1]) + 1.0) * self.max_depth_m
+        g = self.geometry()
+        psi_d = math.remainder(g.leg_yaw + math.pi * float(a[0]), 2 * math.pi)
+        z_leg = self.path.points[min(self.phase, self.n_legs) + 1][2]
+        z_d = min(max(z_leg + float(a[1]) * self.max_depth_m, 0.0), self.max_depth_m)
         u_d = float(a[2]) * self.max_surge_ms
         return lambda nav: ap.heading_depth_speed(nav, psi_d, z_d, u_d)
 
