@@ -9,7 +9,7 @@ geometry and of the believed current. ``--env grid`` trains on the grid environm
 Stable-Baselines3 is an optional extra (it pulls PyTorch, CPU build):
 
     pip install 'auvplan[sb3]'
-    python examples/train_sb3.py                          # PPO, continuous, setpoints
+    python examples/train_sb3.py                    # PPO, 10 000 steps, continuous, setpoints
     python examples/train_sb3.py --action thrusters --steps 100000
     python examples/train_sb3.py --algo sac --steps 20000
     python examples/train_sb3.py --env grid --algo dqn --steps 50000
@@ -59,7 +59,17 @@ def train(env: gym.Env[Any, Any], algo: str = "ppo", steps: int = 30_000, seed: 
     torch.manual_seed(seed)
     common: dict[str, Any] = {"seed": seed, "verbose": 0, "device": "cpu"}
     if algo == "ppo":
-        model: Any = PPO("MlpPolicy", env, n_steps=512, batch_size=64, gamma=0.99, **common)
+        # a narrower first exploration (std e^-1 = 0.37 of the [-1, 1] range) than SB3's 1:
+        # with std 1 a fresh policy swings the heading setpoint by whole turns each second
+        # and the vehicle goes nowhere; with 0.37 PPO learns the leg in 10 000 steps
+        kwargs = (
+            {"policy_kwargs": {"log_std_init": -1.0}}
+            if isinstance(env.action_space, gym.spaces.Box)
+            else {}
+        )
+        model: Any = PPO(
+            "MlpPolicy", env, n_steps=512, batch_size=64, gamma=0.99, **kwargs, **common
+        )
     elif algo == "sac":
         model = SAC("MlpPolicy", env, learning_starts=1000, gamma=0.99, **common)
     elif algo == "dqn":
@@ -119,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env", choices=("continuous", "grid"), default="continuous")
     parser.add_argument("--action", choices=("setpoints", "thrusters"), default="setpoints")
     parser.add_argument("--algo", choices=("ppo", "sac", "dqn"), default="ppo")
-    parser.add_argument("--steps", type=int, default=30_000, help="training steps")
+    parser.add_argument("--steps", type=int, default=10_000, help="training steps")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     try:

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Create (or reuse) the project's virtual environment in .venv and install auvplan into it
-# with the development and the viz extras (Foxglove MCAP and live server, ROS bags). Safe to
-# run again: it only installs what is missing.
+# with the development and the viz extras (Foxglove MCAP and live server, ROS bags). The dev
+# extra includes the sb3 extra (Stable-Baselines3 and torch==2.13.0, whose CPU build pip
+# takes from the machine's wheel folder), so the tests marked sb3 run too. Safe to run
+# again: it only installs what is missing.
 #
 # On Debian the venv is made from Debian's Python (/usr/bin/python3) with
 # --system-site-packages, so it also sees Debian's ROS 1 packages (rospy lives there):
