@@ -52,6 +52,13 @@ Faults. The truth's thruster health goes into the model, the vehicle's believed 
 into the autopilot (which reallocates), as events set them; the camera sees within its
 range times the water's visibility factor k(t).
 
+The loop over the control periods is ``advance(vehicle, law, periods, step)``: any control
+law (the navigation state in, five thrust commands out) for any whole number of periods,
+with the contact rule below, then the vehicle's cell, heading and battery and the current
+observer's fix. ``move`` is ``advance`` with the action's manoeuvre for Δt; the Gymnasium
+environment ``auvplan/PipelineTrackingContinuous-v0`` calls it with its agent's thrusts or
+setpoints (one stepper for the simulator and the environments).
+
 Contact. Before a period's new state is accepted, the cell containing the new position is
 checked: a position in a blocked cell, off the map or in the whale's cell is refused; the
 vehicle is put back where it was, at rest (its thrusters' energy for the period is still
