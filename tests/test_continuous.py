@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from auvplan.dynamics import DynamicsSpec
 from auvplan.mission.mission import Mission, bundled_scenarios, load_mission
 from auvplan.mission.schema import MissionError, parse_mission
 from auvplan.sim.continuous import (
@@ -88,7 +89,18 @@ def test_every_bundled_scenario_runs_in_continuous_mode(name: str) -> None:
     assert all(r.energy_wh >= 0.0 for r in log.step_records)
     assert inside_blocked(log, mission.frame) == []
     d = log.to_dict()
-    assert d["dynamics"] == "continuous" and set(d["trajectory"][0]) == set("txyzuvwr") | {"yaw"}
+    keys = set("txyzuvwr") | {"yaw", "xte", "power_w"}
+    assert d["dynamics"] == "continuous" and set(d["trajectory"][0]) == keys
+    n_thrusters = (mission.spec.vehicle.dynamics or DynamicsSpec()).n_thrusters
+    assert all(len(p["power_w"]) == n_thrusters for p in log.samples)
+    assert all(p["xte"] >= 0.0 and min(p["power_w"]) >= 0.0 for p in log.samples)
+    assert log.samples[0]["xte"] == 0.0
+    cam = mission.camera
+    if cam is not None:
+        assert d["camera"] == {
+            "range_m": cam.range_cells * mission.frame.cell_size_m,
+            "fov_deg": cam.fov_deg,
+        }
     again = RunLog.from_dict(json.loads(json.dumps(d)))
     assert json.loads(json.dumps(again.to_dict())) == json.loads(json.dumps(d))
 

@@ -198,7 +198,8 @@ class Flight:
 class ContinuousStepper:
     """Advances one run's continuous truth and vehicle (module docstring); fresh for every
     run (`for_mission`). `samples` is the trajectory, one object a second (t, x, y, z, yaw,
-    u, v, w, r), with the start's."""
+    u, v, w, r, xte, power_w), with the start's; `leg` the step's planned leg (from its
+    start point to the target point), which `xte` is measured from."""
 
     mission: Mission
     truth: WorldTruth
@@ -211,8 +212,9 @@ class ContinuousStepper:
     observer: CurrentObserver
     believed: BelievedCurrentField
     fired: set[int] = field(default_factory=set)
-    samples: list[dict[str, float]] = field(default_factory=list)
+    samples: list[dict[str, Any]] = field(default_factory=list)
     _health: tuple[tuple[float, ...] | None, tuple[float, ...] | None] = (None, None)
+    leg: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     @classmethod
     def for_mission(
@@ -330,6 +332,8 @@ class ContinuousStepper:
         law = self._law(action, tx, ty, tz, yaw_t, cruise * vehicle.speed_factor if slow else None)
 
         period = self.autopilot.period_s
+        nav0 = self.model.nav()
+        self.leg = ((nav0.x, nav0.y, nav0.z), (tx, ty, tz))  # the samples' xte is from it
         seconds = self.energy.step_seconds / (vehicle.speed_factor if slow else 1.0)
         flight = self.advance(vehicle, law, math.ceil(seconds / period - 1e-9), step)
         start, end = flight.start, flight.end
@@ -474,7 +478,17 @@ class ContinuousStepper:
         return est.sample
 
     def _sample(self, nav: Nav) -> None:
+        """One trajectory sample (log.py ``SAMPLE_KEYS``): the pose and velocity, `xte`
+        the cross-track error (m) from the step's planned leg (0 before the first step),
+        `power_w` each thruster's electrical power now, P_max,i (|T_i| / T_max,i)^k (W;
+        the hotel load is not in it)."""
         t = self.model.time_s
+        xte = 0.0
+        if self.leg is not None:
+            xte = _cross_track(self.leg[0], self.leg[1], (nav.x, nav.y, nav.z))
+        m = self.model
+        thrust = np.abs(m.thrust)
+        power = m.spec.max_power() * (thrust / m.spec.max_thrust()) ** m.spec.power_exponent
         self.samples.append(
             {
                 "t": round(t, 3),
@@ -486,8 +500,24 @@ class ContinuousStepper:
                 "v": round(nav.v, 4),
                 "w": round(nav.w, 4),
                 "r": round(nav.r, 5),
+                "xte": round(xte, 4),
+                "power_w": [round(float(p), 2) for p in power],
             }
         )
+
+
+def _cross_track(
+    a: tuple[float, float, float], b: tuple[float, float, float], p: tuple[float, float, float]
+) -> float:
+    """The distance (m) of `p` from the segment a-b's line (from `a` where a = b): the
+    status monitor's cross-track error (`_track`) of a point along the way."""
+    pa = np.subtract(p, a)
+    seg = np.subtract(b, a)
+    length = float(np.linalg.norm(seg))
+    if length < 1e-9:
+        return float(np.linalg.norm(pa))
+    u = seg / length
+    return float(np.linalg.norm(pa - float(pa @ u) * u))
 
 
 def _track(start: Nav, target: tuple[float, float, float], end: Nav) -> tuple[float, float, float]:

@@ -89,9 +89,13 @@ class RunLog:
 
     `dynamics` is "grid" or "continuous". A continuous run also has `duration_s` (the
     simulated time, s) and `samples`, the trajectory in metres: one object a second
-    {t, x, y, z, yaw, u, v, w, r} (s, m, rad, m/s, rad/s; the local frame, world/frames.py).
+    {t, x, y, z, yaw, u, v, w, r} (s, m, rad, m/s, rad/s; the local frame, world/frames.py),
+    and, from the continuous stepper, `xte` (the cross-track error from the step's planned
+    leg, m) and `power_w` (each thruster's electrical power, W); `camera` the camera's
+    view in metres, {range_m, fov_deg} (None: no camera fitted).
     Its JSON writes `samples` as "trajectory" and the cells as "cell_trajectory"; a grid
-    log's JSON is as it always was (no dynamics, duration_s or cell_trajectory keys).
+    log's JSON is as it always was (no dynamics, duration_s, cell_trajectory or camera
+    keys).
     """
 
     scenario: str
@@ -116,7 +120,8 @@ class RunLog:
     surfaced: bool = False
     dynamics: str = "grid"
     duration_s: float = 0.0
-    samples: list[dict[str, float]] = field(default_factory=list)
+    samples: list[dict[str, Any]] = field(default_factory=list)
+    camera: dict[str, float] | None = None
 
     @property
     def replans(self) -> list[ReplanRecord]:
@@ -176,6 +181,8 @@ class RunLog:
             out["duration_s"] = round(self.duration_s, 6)
             out["cell_trajectory"] = out["trajectory"]
             out["trajectory"] = [dict(p) for p in self.samples]
+            if self.camera is not None:
+                out["camera"] = dict(self.camera)
         if self.whale is not None:
             out.update(self.whale)
         if self.pipeline is not None:
@@ -225,6 +232,7 @@ class RunLog:
             dynamics=dynamics,
             duration_s=_field(data, "duration_s", float) if continuous else 0.0,
             samples=_field(data, "trajectory", _samples) if continuous else [],
+            camera=_field(data, "camera", _camera, default=None) if continuous else None,
         )
 
 
@@ -232,7 +240,7 @@ _RUNLOG_KEYS = frozenset(
     (
         "scenario mission_type seed replanner outcome reason steps energy_used energy_unit "
         "battery_start adapter_calls replans trajectory events plan final_plan step_records scene "
-        "max_steps surfaced pipeline dynamics duration_s cell_trajectory"
+        "max_steps surfaced pipeline dynamics duration_s cell_trajectory camera"
     ).split()
 )
 _MISSING = object()
@@ -281,18 +289,50 @@ def _adapter_calls(data: Mapping[str, Any]) -> list[ReplanRecord]:
 
 
 SAMPLE_KEYS = ("t", "x", "y", "z", "yaw", "u", "v", "w", "r")
+#: Keys a sample may have besides SAMPLE_KEYS: a number and a list of numbers.
+OPTIONAL_SAMPLE_KEYS = ("xte", "power_w")
 
 
-def _samples(value: Any) -> list[dict[str, float]]:
-    """A continuous log's trajectory: objects with exactly SAMPLE_KEYS, numbers."""
+def _samples(value: Any) -> list[dict[str, Any]]:
+    """A continuous log's trajectory: objects with SAMPLE_KEYS, numbers, and maybe `xte`
+    (a number) and `power_w` (a list of numbers)."""
     out = []
     for p in value:
-        if not isinstance(p, Mapping) or set(p) != set(SAMPLE_KEYS):
-            raise AuvplanError(f"expected a sample with keys {list(SAMPLE_KEYS)} (got {p!r:.60})")
-        if not all(_is(p[k], float) for k in SAMPLE_KEYS):
+        if (
+            not isinstance(p, Mapping)
+            or not set(SAMPLE_KEYS) <= set(p)
+            or not set(p) <= set(SAMPLE_KEYS + OPTIONAL_SAMPLE_KEYS)
+        ):
+            raise AuvplanError(
+                f"expected a sample with keys {list(SAMPLE_KEYS)}, and maybe "
+                f"{list(OPTIONAL_SAMPLE_KEYS)} (got {p!r:.60})"
+            )
+        power = p.get("power_w", [])
+        if (
+            not all(_is(p[k], float) for k in SAMPLE_KEYS)
+            or not _is(p.get("xte", 0.0), float)
+            or not isinstance(power, list)
+            or not all(_is(v, float) for v in power)
+        ):
             raise AuvplanError(f"sample values must be numbers (got {p!r:.60})")
-        out.append({k: p[k] for k in SAMPLE_KEYS})
+        sample: dict[str, Any] = {k: p[k] for k in SAMPLE_KEYS}
+        if "xte" in p:
+            sample["xte"] = p["xte"]
+        if "power_w" in p:
+            sample["power_w"] = list(power)
+        out.append(sample)
     return out
+
+
+def _camera(value: Any) -> dict[str, float] | None:
+    """A continuous log's camera: {range_m, fov_deg}, numbers, or null."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping) or set(value) != {"range_m", "fov_deg"}:
+        raise AuvplanError(f"expected {{range_m, fov_deg}} (got {value!r:.60})")
+    if not all(_is(v, float) for v in value.values()):
+        raise AuvplanError(f"range_m and fov_deg must be numbers (got {value!r:.60})")
+    return {"range_m": float(value["range_m"]), "fov_deg": float(value["fov_deg"])}
 
 
 def _is(value: Any, kind: type) -> bool:

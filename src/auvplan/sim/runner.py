@@ -181,6 +181,12 @@ class Simulation:
         log.steps = step
         log.max_steps = self.mission.spec.max_steps
         log.samples = list(self.stepper.samples)
+        camera = self.mission.camera
+        if log.dynamics == "continuous" and camera is not None:
+            log.camera = {
+                "range_m": camera.range_cells * self.mission.frame.cell_size_m,
+                "fov_deg": camera.fov_deg,
+            }
         log.surfaced = v.cell[2] == 0
         log.adapter_calls = list(ex.adapter_calls)
         log.plan = log.plan or ex.plan.describe()

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass, field, replace
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -104,7 +104,7 @@ class Stepper(Protocol):
     def duration_s(self) -> float: ...
 
     @property
-    def samples(self) -> list[dict[str, float]]: ...
+    def samples(self) -> list[dict[str, Any]]: ...
 
 
 #: The steppers by the mission file's ``dynamics``: "module:class", imported on first use.
@@ -137,7 +137,7 @@ class WorldStepper:
     energy: EnergyModel
     fired: set[int] = field(default_factory=set)
     steps: int = 0
-    samples: list[dict[str, float]] = field(default_factory=list)  # none on the grid
+    samples: list[dict[str, Any]] = field(default_factory=list)  # none on the grid
 
     @classmethod
     def for_mission(cls, mission: Mission) -> WorldStepper:
