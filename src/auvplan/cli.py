@@ -233,10 +233,11 @@ def run(
                 )
             data = log.to_dict()
             written: list[Path] = []
+            scene = _report_scene(log, spec.frame.cell_size_m)
             if out is not None:
-                written = _write_run(log, data, out)
+                written = _write_run(log, data, out, scene)
             if html_file is not None:
-                written.append(_write_html(log, html_file))
+                written.append(_write_html(log, html_file, scene))
             timeline = None
             if outputs.wanted() or server is not None:
                 from auvplan.export.scene import SceneParams, build_timeline
@@ -318,15 +319,28 @@ def _serve_live(server: Any, timeline: Any, realtime: float | None, quiet: bool)
         _live_notice("live server stopped")
 
 
-def _write_run(log: RunLog, data: dict[str, Any], out: Path) -> list[Path]:
+def _report_scene(log: RunLog, cell_size_m: float) -> Any:
+    """The scene the figures and the HTML report draw: a continuous run's in metres
+    (``build_scene(log, cell_size_m)``, along its samples), None (in cells) for a grid run."""
+    if log.dynamics != "continuous":
+        return None
+    from auvplan.report.scene import build_scene
+
+    return build_scene(log, cell_size_m)
+
+
+def _write_run(log: RunLog, data: dict[str, Any], out: Path, scene: Any = None) -> list[Path]:
+    """<stem>.png and <stem>.json; a continuous run also <stem>-time.png (against time)."""
     from auvplan.report import atomic_write_text, json_text
-    from auvplan.report.figures import plot_run
+    from auvplan.report.figures import plot_run, plot_timeseries
 
     stem = _file_stem(log.scenario)
-    png = plot_run(log, out / f"{stem}.png", top_view=True)
+    written = [plot_run(log, out / f"{stem}.png", top_view=True, scene=scene)]
+    if log.dynamics == "continuous" and log.samples:
+        written.append(plot_timeseries(log, out / f"{stem}-time.png", scene=scene))
     js = out / f"{stem}.json"
     atomic_write_text(js, json_text(data, indent=2) + "\n")
-    return [png, js]
+    return [*written, js]
 
 
 def _check_html_target(path: Path) -> None:
@@ -341,11 +355,11 @@ def _check_html_target(path: Path) -> None:
         raise AuvplanError(f"--html: '{parent}' is not a directory")
 
 
-def _write_html(log: RunLog, path: Path) -> Path:
+def _write_html(log: RunLog, path: Path, scene: Any = None) -> Path:
     from auvplan.report.html import write_html
 
     try:
-        return write_html(log, path)
+        return write_html(log, path, scene=scene)
     except OSError as exc:
         raise AuvplanError(f"--html: cannot write '{path}' ({exc.strerror or exc})") from None
 

@@ -13,6 +13,13 @@ shows where a path goes round a current or an obstacle, which a 3D projection ca
 5.5: 50 % and 25 %; or a mission without and with the replanner); `plot_energy` draws the
 battery over the steps.
 
+A continuous run drawn from its metric scene (``build_scene(log, cell_size_m)``) shows more:
+the plan view's currents as a field of arrows scaled by speed (each arrow: how far the water
+drifts in one planned step), the camera's footprint (the horizontal fan it sees) along the
+path, and the replans and faults where the sampled vehicle was. `plot_timeseries` draws
+such a run against time: the cross-track error from the planned leg, the depth, each
+thruster's power with the battery, the replans marked on every panel.
+
 Only the :class:`~auvplan.sim.log.RunLog` is read: the geometry through its scene
 description (:func:`auvplan.report.scene.build_scene`), which the HTML report and the
 Foxglove export draw too; the axes are in the scene's unit (cells, or metres). matplotlib
@@ -34,13 +41,22 @@ from auvplan.sim.log import RunLog
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-__all__ = ["count_replans", "plot_energy", "plot_run", "plot_side_by_side", "run_heading"]
+__all__ = [
+    "count_replans",
+    "plot_energy",
+    "plot_run",
+    "plot_side_by_side",
+    "plot_timeseries",
+    "run_heading",
+]
 
 DPI = 120
 ELEV = 25.0
 AZIM = -60.0
 MAX_REPLAN_LABELS = 10
 MAX_CURRENT_MARKERS = 600
+MAX_CURRENT_ARROWS = 80  # plan view of a metric scene: a field of arrows scaled by speed
+MAX_FOOTPRINTS = 8  # camera footprints along a sampled path
 
 VEHICLE = "red"
 PIPELINE = "tab:blue"
@@ -51,6 +67,8 @@ REPLAN = "darkorange"
 OBSTACLE = "dimgray"
 EMERGENCY = "magenta"
 FAULT = "black"
+CAMERA = "gold"
+THRUSTERS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
 
 Coords = tuple[list[float], ...]
 
@@ -184,6 +202,108 @@ def plot_energy(log: RunLog, path: str | Path, title: str | None = None) -> Path
     return _save(fig, path)
 
 
+def plot_timeseries(
+    log: RunLog, path: str | Path, title: str | None = None, scene: Scene | None = None
+) -> Path:
+    """Write a continuous run against time to `path` (PNG): the cross-track error from each
+    step's planned leg (m), the depth (m), each thruster's electrical power (W) with the
+    battery (Wh, right axis); replans (orange, numbered), faults (dashed) and the
+    emergency surface (magenta) marked on every panel. `scene`: the run's metric scene
+    (default: ``build_scene(log, 1.0)``; only its step length is read). Raises ValueError
+    for a log without trajectory samples (a grid run)."""
+    if log.dynamics != "continuous" or not log.samples:
+        raise ValueError("plot_timeseries needs a continuous run log (trajectory samples)")
+    scene = build_scene(log, 1.0) if scene is None else scene
+    step_s = scene.step_s or (log.duration_s / log.steps if log.steps else 10.0)
+    t = [float(q["t"]) for q in log.samples]
+    fig = _new_figure((10.0, 9.0))
+    axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"hspace": 0.12})
+    xte, depth, power = axes
+    xte.plot(t, [float(q.get("xte", 0.0)) for q in log.samples], color=VEHICLE, linewidth=1.2)
+    xte.set_ylabel("cross-track error (m)")
+    xte.set_ylim(bottom=0.0)
+    depth.plot(t, [float(q["z"]) for q in log.samples], color=PIPELINE, linewidth=1.4)
+    depth.invert_yaxis()
+    depth.set_ylabel("depth (m)")
+    n = max((len(q.get("power_w") or ()) for q in log.samples), default=0)
+    for i in range(n):
+        power.plot(
+            t,
+            [float((q.get("power_w") or [0.0] * n)[i]) for q in log.samples],
+            color=THRUSTERS[i % len(THRUSTERS)],
+            linewidth=0.9,
+            alpha=0.85,
+            label=f"thruster {i + 1}",
+        )
+    power.set_ylabel("thruster power (W)")
+    power.set_xlabel("time (s)")
+    battery = power.twinx()
+    bt = [0.0] + [(r.step + 1) * step_s for r in log.step_records]
+    bw = [log.battery_start_wh] + [r.battery_wh for r in log.step_records]
+    battery.plot(bt, bw, color="black", linewidth=1.8, linestyle="-", label="battery")
+    battery.set_ylabel("battery (Wh)")
+    lines, labels = power.get_legend_handles_labels()
+    more, more_labels = battery.get_legend_handles_labels()
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        _mark_time(ax, log, step_s, numbers=ax is xte)
+        ax.set_xlim(0.0, max(t[-1], 1.0))
+    marks, mark_labels = xte.get_legend_handles_labels()
+    power.legend(
+        lines + more + marks,
+        labels + more_labels + mark_labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.22),
+        ncol=min(5, len(labels) + len(more_labels) + len(mark_labels)),
+        fontsize=9,
+    )
+    head, stats = run_heading(log, title)
+    fig.suptitle(f"{head}: against time\n{stats} | {log.duration_s:,.0f} s", fontsize=12)
+    return _save(fig, path)
+
+
+def _mark_time(ax: Any, log: RunLog, step_s: float, numbers: bool) -> None:
+    """Replans (numbered on the top panel), faults and the emergency surface at the time
+    their step began."""
+    for n, r in enumerate(log.replans, start=1):
+        x = r.step * step_s
+        ax.axvline(
+            x,
+            color=REPLAN if r.feasible else "red",
+            linewidth=1.0,
+            alpha=0.8,
+            linestyle=":",
+            label="replan" if n == 1 else None,
+        )
+        if numbers and (n - 1) % max(1, math.ceil(len(log.replans) / MAX_REPLAN_LABELS)) == 0:
+            ax.text(
+                x,
+                1.0,
+                str(n),
+                transform=ax.get_xaxis_transform(),
+                color=REPLAN,
+                fontsize=8,
+                fontweight="bold",
+                ha="center",
+                va="bottom",
+            )
+    first = True
+    for e in log.events:
+        if e.kind == "perception":
+            continue
+        ax.axvline(
+            e.step * step_s,
+            color=FAULT,
+            linestyle="--",
+            linewidth=1.0,
+            label="fault / event" if first else None,
+        )
+        first = False
+    em = log.emergency_step()
+    if em is not None:
+        ax.axvline(em * step_s, color=EMERGENCY, linewidth=1.6, label="emergency surface")
+
+
 # ---------------------------------------------------------------------- figure plumbing
 def _default_name(log: RunLog) -> str:
     return log.scenario if log.replanner else f"{log.scenario} (no replanner)"
@@ -263,6 +383,7 @@ def _draw_scene(ax: Any, scene: Scene, dims: int = 3) -> dict[str, Any]:
         _draw_area(ax, scene.area, dims, h)
     _draw_whale(ax, scene, dims, h)
     _draw_belief(ax, scene, dims, h)
+    _draw_camera(ax, scene, dims, h)
     _draw_vehicle(ax, scene, dims, h)
     _draw_replans(ax, scene, dims, h)
     _draw_faults(ax, scene, dims, h)
@@ -323,6 +444,9 @@ def _draw_currents(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
         cells = box.cell_centres(p)
         if dims == 2:
             cells = _unique_xy(cells)
+        if dims == 2 and cur.speed_mps is not None and scene.step_s and any(cur.direction[:2]):
+            _draw_current_field(ax, cur, cells, scene.step_s, h)
+            continue
         stride = max(1, math.ceil(len(cells) / MAX_CURRENT_MARKERS))
         h["sea current"] = _scatter(
             ax,
@@ -337,6 +461,8 @@ def _draw_currents(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
         d = cur.direction
         strength = "?" if cur.strength is None else f"{cur.strength:g}"
         label = f"{cur.name} (strength {strength})"
+        if cur.speed_mps is not None:
+            label = f"{cur.name} ({cur.speed_mps:.2f} m/s)"
         centre, size = box.centre, box.size
         if dims == 3 and any(d):
             extent = max(2 * p, max((size[i] - p) * abs(d[i]) for i in range(3)) + 2 * p)
@@ -379,6 +505,87 @@ def _draw_currents(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
                 zorder=12,
                 bbox={"facecolor": "white", "alpha": 0.7, "edgecolor": "none", "pad": 1.0},
             )
+
+
+def _draw_current_field(
+    ax: Any, cur: Any, cells: Sequence[Vec3], step_s: float, h: dict[str, Any]
+) -> None:
+    """A metric plan view's current: an arrow at each cell of the box (at most
+    MAX_CURRENT_ARROWS), its length the water's drift in one step, speed · step_s."""
+    stride = max(1, math.ceil(len(cells) / MAX_CURRENT_ARROWS))
+    pts = list(cells)[::stride]
+    d = cur.direction
+    norm = math.hypot(d[0], d[1]) or 1.0
+    drift = cur.speed_mps * step_s
+    h[f"sea current (arrow: drift in {step_s:g} s)"] = ax.quiver(
+        [q[0] - d[0] / norm * drift / 2 for q in pts],
+        [q[1] - d[1] / norm * drift / 2 for q in pts],
+        [d[0] / norm * drift] * len(pts),
+        [d[1] / norm * drift] * len(pts),
+        angles="xy",
+        scale_units="xy",
+        scale=1.0,
+        color="darkgreen",
+        alpha=0.75,
+        width=0.004,
+        zorder=7,
+    )
+    box = cur.box
+    ax.text(
+        box.lo[0],
+        box.hi[1],
+        f"{cur.name}: {cur.speed_mps:.2f} m/s"
+        + ("" if cur.step is None else f", from step {cur.step}"),
+        color="darkgreen",
+        fontsize=8,
+        va="bottom",
+        zorder=12,
+        bbox={"facecolor": "white", "alpha": 0.7, "edgecolor": "none", "pad": 1.0},
+    )
+
+
+def _draw_camera(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:
+    """The camera's footprint (the horizontal fan it sees) at some of a sampled path's
+    step ends, while the camera works: a metric scene of a continuous run."""
+    cam, path = scene.camera, scene.vehicle
+    if cam is None or not path.times or scene.step_s is None:
+        return
+    ends = [
+        i
+        for i in path.step_ends()
+        if cam.lost_step is None or path.times[i] < cam.lost_step * scene.step_s
+    ]
+    if not ends:
+        return
+    every = max(1, math.ceil(len(ends) / MAX_FOOTPRINTS))
+    chosen = ends[::every]
+    fans = [cam.footprint(path.points[i], path.yaws[i]) for i in chosen]
+    if dims == 2:
+        from matplotlib.patches import Polygon
+
+        for fan in fans:
+            ax.add_patch(
+                Polygon(
+                    [(q[0], q[1]) for q in fan],
+                    closed=True,
+                    facecolor=CAMERA,
+                    edgecolor="darkgoldenrod",
+                    alpha=0.14,
+                    linewidth=0.6,
+                    zorder=1,
+                )
+            )
+    else:
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+        ax.add_collection3d(
+            Poly3DCollection(
+                fans, facecolors=CAMERA, edgecolors="darkgoldenrod", linewidths=0.4, alpha=0.15
+            )
+        )
+    from matplotlib.patches import Patch
+
+    h["camera view"] = Patch(facecolor=CAMERA, edgecolor="darkgoldenrod", alpha=0.4)
 
 
 def _draw_obstacles(ax: Any, scene: Scene, dims: int, h: dict[str, Any]) -> None:

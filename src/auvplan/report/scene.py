@@ -32,6 +32,7 @@ from auvplan.sim.log import EventRecord, ReplanRecord, RunLog
 __all__ = [
     "BeliefSample",
     "Box",
+    "CameraView",
     "Current",
     "EventPlace",
     "Marker",
@@ -124,13 +125,16 @@ class Box:
 @dataclass(frozen=True)
 class Current:
     """A sea current: its box, its flow's direction (a unit vector as logged, z down), its
-    strength (None: the log did not say) and the step it appeared (None: from the start)."""
+    strength (None: the log did not say), the step it appeared (None: from the start) and,
+    in a metric scene of a run whose step length is known, its speed in m/s (the grid's
+    mean drift, strength · cell size / step length: ocean.strength_to_speed's rule)."""
 
     name: str
     box: Box
     direction: Vec3
     strength: float | None
     step: int | None = None
+    speed_mps: float | None = None
 
     def scaled(self, k: float) -> Current:
         return replace(self, box=self.box.scaled(k))
@@ -206,10 +210,24 @@ class BeliefSample:
 @dataclass(frozen=True)
 class VehiclePath:
     """The vehicle's path: `points[i]` and `steps[i]`, the step (an index of the log's
-    step records) that ended there; None for the start."""
+    step records) that ended there; None for the start. A sampled path (a continuous run)
+    also has `times[i]` (s from the start) and `yaws[i]` (rad, east 0, north π/2): the
+    pose the vehicle had at that time; a grid path has neither."""
+
+    def pose_at(self, t: float) -> tuple[Vec3, float] | None:
+        """The sampled pose (point, yaw) at time `t` (the last sample at or before it);
+        None for a path without times."""
+        if not self.times or not self.points:
+            return None
+        import bisect
+
+        i = max(0, min(len(self.points) - 1, bisect.bisect_right(self.times, t + 1e-9) - 1))
+        return self.points[i], self.yaws[i] if i < len(self.yaws) else 0.0
 
     points: tuple[Vec3, ...] = ()
     steps: tuple[int | None, ...] = ()
+    times: tuple[float, ...] = ()
+    yaws: tuple[float, ...] = ()
 
     def step_ends(self) -> list[int]:
         """The indices of the points where a step ended (every point of a grid path; one
@@ -231,6 +249,32 @@ class VehiclePath:
 
     def scaled(self, k: float) -> VehiclePath:
         return replace(self, points=tuple(_mul(p, k) for p in self.points))
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """The camera's field of view in metres (a continuous run's log has it): it sees
+    within `range_m` and, unless straight above or below, within `fov_deg` / 2 of the
+    vehicle's yaw in the horizontal plane (world/perception.py). `lost_step`: the step
+    it failed (None: it worked to the end)."""
+
+    range_m: float
+    fov_deg: float
+    lost_step: int | None = None
+
+    def footprint(self, point: Vec3, yaw: float, n: int = 16) -> list[Vec3]:
+        """The horizontal fan it sees from `point` facing `yaw`: the apex, then `n` + 1
+        points on the arc at `range_m` (at the point's depth)."""
+        half = math.radians(self.fov_deg) / 2
+        arc = [
+            (
+                point[0] + self.range_m * math.cos(yaw - half + 2 * half * i / n),
+                point[1] + self.range_m * math.sin(yaw - half + 2 * half * i / n),
+                point[2],
+            )
+            for i in range(n + 1)
+        ]
+        return [point, *arc]
 
 
 @dataclass(frozen=True)
@@ -286,7 +330,9 @@ class Scene:
 
     `world`: the world's box; `blocked`: the centres of every blocked cell as the scene
     ended (obstacles that appeared during the run too); `obstacles`: the same by obstacle,
-    with the step each appeared.
+    with the step each appeared. A continuous run's metric scene also has `camera` (the
+    view in metres) and `step_s` (the length of a planned step, s); its replans, faults and
+    emergency surface are placed where the sampled vehicle was at their step's start.
     """
 
     unit: Unit = "cell"
@@ -305,6 +351,8 @@ class Scene:
     replans: tuple[ReplanMarker, ...] = ()
     events: tuple[EventPlace, ...] = ()
     emergency: Marker | None = None
+    camera: CameraView | None = None
+    step_s: float | None = None
 
     @property
     def unit_label(self) -> str:
@@ -345,6 +393,8 @@ class Scene:
             replans=tuple(r.scaled(k) for r in self.replans),
             events=tuple(e.scaled(k) for e in self.events),
             emergency=None if self.emergency is None else self.emergency.scaled(k),
+            camera=self.camera,
+            step_s=self.step_s,
         )
 
     def to_metres(self, cell_size_m: float) -> Scene:
@@ -366,8 +416,57 @@ def build_scene(log: RunLog, cell_size_m: float | None = None) -> Scene:
         return scene
     metric = scene.to_metres(cell_size_m)
     if log.dynamics == "continuous" and log.samples:
-        metric = replace(metric, vehicle=_sampled_path(log))
+        metric = _continuous(metric, log, cell_size_m)
     return metric
+
+
+def _continuous(metric: Scene, log: RunLog, cell_size_m: float) -> Scene:
+    """A metric scene along a continuous run's samples: the sampled path with its times
+    and yaws, the replans, faults and emergency surface where the vehicle was, the
+    currents' speeds, the camera and the step length."""
+    path = _sampled_path(log)
+    step_s = log.duration_s / log.steps if log.steps and log.duration_s > 0 else None
+
+    def at(step: int, otherwise: Vec3) -> Vec3:
+        pose = path.pose_at(step * (step_s or 0.0))
+        return otherwise if pose is None else pose[0]
+
+    currents = tuple(
+        c
+        if c.strength is None or step_s is None
+        else replace(c, speed_mps=c.strength * cell_size_m / step_s)
+        for c in metric.currents
+    )
+    camera = None
+    if log.camera is not None:
+        lost = [
+            e.step
+            for e in log.events
+            if e.kind == "camera_fails"
+            or (e.kind.endswith("_fails") and e.data.get("capability") == "camera")
+        ]
+        camera = CameraView(
+            float(log.camera["range_m"]), float(log.camera["fov_deg"]), min(lost, default=None)
+        )
+    places: dict[Vec3, list[EventRecord]] = {}
+    for place in metric.events:
+        for e in place.events:
+            places.setdefault(at(e.step, place.point), []).append(e)
+    return replace(
+        metric,
+        vehicle=path,
+        currents=currents,
+        replans=tuple(
+            r if r.point is None else replace(r, point=at(r.record.step, r.point))
+            for r in metric.replans
+        ),
+        events=tuple(EventPlace(p, tuple(evs)) for p, evs in places.items()),
+        emergency=None
+        if metric.emergency is None
+        else replace(metric.emergency, point=at(metric.emergency.step, metric.emergency.point)),
+        camera=camera,
+        step_s=step_s,
+    )
 
 
 def _sampled_path(log: RunLog) -> VehiclePath:
@@ -376,14 +475,18 @@ def _sampled_path(log: RunLog) -> VehiclePath:
     dt = log.duration_s / log.steps if log.steps and log.duration_s > 0 else 0.0
     points: list[Vec3] = []
     steps: list[int | None] = []
+    times: list[float] = []
+    yaws: list[float] = []
     for p in log.samples:
         t = float(p["t"])
+        times.append(t)
+        yaws.append(float(p["yaw"]))
         points.append((float(p["x"]), float(p["y"]), float(p["z"])))
         if t <= 0.0 or dt <= 0.0:
             steps.append(None)
         else:
             steps.append(min(log.steps - 1, max(0, math.ceil(t / dt - 1e-9) - 1)))
-    return VehiclePath(tuple(points), tuple(steps))
+    return VehiclePath(tuple(points), tuple(steps), tuple(times), tuple(yaws))
 
 
 def _cell_scene(log: RunLog) -> Scene:

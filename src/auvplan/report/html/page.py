@@ -64,6 +64,10 @@ def render_html(log: RunLog, title: str | None = None, scene: Scene | None = Non
         ("timeline", timeline_figure(log, scene), "timeline-plot"),
     ]
     plots = {name: _plot_div(div, fig) for name, fig, div in figures}
+    from auvplan.report.html.playback import playable, player_html, player_script
+
+    play = playable(scene)
+    player = player_html(scene) if play else ""
     body = "\n".join(
         [
             _header(log, head, stats),
@@ -71,8 +75,15 @@ def render_html(log: RunLog, title: str | None = None, scene: Scene | None = Non
             _section(
                 "scene",
                 "The mission in 3D",
-                '<div class="scene-grid">'
-                f'<div class="card plot-card">{plots["scene3d"]}</div>'
+                (
+                    '<p class="note">Move the slider (or press play, or click the timeline) '
+                    "to see the vehicle's pose, the camera's field of view and the sea "
+                    "currents at that time; the timeline's black line follows.</p>"
+                    if play
+                    else ""
+                )
+                + '<div class="scene-grid">'
+                f'<div class="card plot-card">{player}{plots["scene3d"]}</div>'
                 f'<aside class="card legend-card">{_legend(log, scene)}</aside>'
                 "</div>",
             ),
@@ -97,6 +108,7 @@ def render_html(log: RunLog, title: str | None = None, scene: Scene | None = Non
             _section("replans", "Replans", f'<div class="card">{_replans_table(log)}</div>'),
             _section("events", "Events", f'<div class="card">{_events_table(log)}</div>'),
             _footer(),
+            player_script(scene) if play else "",
         ]
     )
     return (
@@ -241,6 +253,12 @@ def _legend_items(log: RunLog, scene: Scene) -> list[tuple[str, str, str]]:
         items.append(("cross", FAULT, "fault or scripted event"))
     if scene.emergency is not None:
         items.append(("diamond", EMERGENCY, "emergency surface"))
+    from auvplan.report.html.playback import CAMERA, playable
+
+    if playable(scene):
+        items.append(("dot", VEHICLE, "vehicle at the slider's time t, a line along its yaw"))
+        if scene.camera is not None:
+            items.append(("band", CAMERA, "the camera's field of view at t (while it works)"))
     return items
 
 

@@ -170,6 +170,9 @@ def scene_figure(log: RunLog, scene: Scene | None = None) -> Figure:
     _belief(fig, scene)
     _vehicle(fig, scene, log)
     _markers(fig, scene)
+    from auvplan.report.html.playback import add_pose_traces
+
+    add_pose_traces(fig, scene)
 
     lo, hi = scene_bounds(scene)
     span = [hi[i] - lo[i] for i in range(3)]
@@ -220,6 +223,9 @@ def _currents(fig: Figure, scene: Scene) -> None:
             + ("" if cur.step is None else f"<br>appeared at step {cur.step}")
         )
         group = "sea current"
+        meta = {"role": "current", "step": cur.step}  # the time slider hides it before
+        if cur.speed_mps is not None:
+            text += f"<br>speed {cur.speed_mps:.2f} m/s"
         fig.add_trace(
             _mesh(
                 [box],
@@ -230,6 +236,7 @@ def _currents(fig: Figure, scene: Scene) -> None:
                 showlegend=False,
                 hovertext=text,
                 hoverinfo="text",
+                meta=meta,
             )
         )
         xs, ys, zs = _wireframe(box)
@@ -245,6 +252,7 @@ def _currents(fig: Figure, scene: Scene) -> None:
                 showlegend=n == 0,
                 hovertext=text,
                 hoverinfo="text",
+                meta=meta,
             )
         )
         if not any(d):
@@ -266,6 +274,7 @@ def _currents(fig: Figure, scene: Scene) -> None:
                 showlegend=False,
                 hovertext=text,
                 hoverinfo="text",
+                meta=meta,
             )
         )
         fig.add_trace(
@@ -286,6 +295,7 @@ def _currents(fig: Figure, scene: Scene) -> None:
                 hovertext=text,
                 hoverinfo="text",
                 name="sea current",
+                meta=meta,
             )
         )
 

@@ -93,7 +93,8 @@ def timeline_figure(log: RunLog, scene: Scene | None = None) -> Figure:
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
-    whale = (build_scene(log) if scene is None else scene).whale is not None
+    scene = build_scene(log) if scene is None else scene
+    whale = scene.whale is not None
     rows = 3 if whale else 2
     heights = [0.42, 0.33, 0.25] if whale else [0.5, 0.5]
     fig = make_subplots(
@@ -273,6 +274,11 @@ def timeline_figure(log: RunLog, scene: Scene | None = None) -> Figure:
     if em is not None:
         fig.add_vline(x=em, line={"color": EMERGENCY, "width": 2}, row="all", col=1)
 
+    from auvplan.report.html.playback import cursor_shape
+
+    cursor = cursor_shape(scene)  # a continuous run: the time slider's cursor
+    if cursor is not None:
+        fig.add_shape(cursor)
     n_steps = max(1, log.steps, steps[-1])
     fig.update_xaxes(range=[-0.5, n_steps + 0.5], showgrid=True, gridcolor="#eee", zeroline=False)
     fig.update_xaxes(title={"text": "step"}, row=rows, col=1)
