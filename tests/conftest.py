@@ -108,3 +108,11 @@ def pipeline_log() -> RunLog:
 @pytest.fixture(scope="module")
 def whale_log() -> RunLog:
     return tiny_run(TINY_WHALE)
+
+
+@pytest.fixture(scope="session")
+def continuous_log() -> RunLog:
+    """pipeline-current flown by the continuous vehicle (metres; 8 replans, a camera)."""
+    from auvplan.mission.mission import load_mission
+
+    return run_mission(load_mission("pipeline-current"), dynamics="continuous")

@@ -263,6 +263,31 @@ def test_run_html_writes_the_report(tmp_path: Path) -> None:
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp files
 
 
+def test_run_continuous_html_and_out_report_in_metres(tmp_path: Path) -> None:
+    """--dynamics continuous: the figures and the page drawn in metres, the page with its
+    time slider, and the figure against time beside the state evolution."""
+    path = write_yaml(tmp_path / "tiny.yaml", TINY_PIPELINE)
+    out = tmp_path / "results"
+    page = tmp_path / "tiny.html"
+    args = ["run", str(path), "--dynamics", "continuous", "--out", str(out), "--html", str(page)]
+    result = runner.invoke(app, args)
+    assert result.exit_code in (0, 1), result.output
+    names = {p.name for p in out.iterdir()}
+    assert names == {"tiny-pipeline.png", "tiny-pipeline-time.png", "tiny-pipeline.json"}
+    doc = page.read_text(encoding="utf-8")
+    assert 'id="time-slider"' in doc and "x (m)" in doc
+    grid = tmp_path / "grid.html"
+    result = runner.invoke(
+        app, ["run", str(path), "--out", str(tmp_path / "g"), "--html", str(grid)]
+    )
+    assert result.exit_code in (0, 1)
+    assert "time-slider" not in grid.read_text(encoding="utf-8")
+    assert {p.name for p in (tmp_path / "g").iterdir()} == {
+        "tiny-pipeline.png",
+        "tiny-pipeline.json",
+    }
+
+
 def test_run_html_with_out_and_summary(tmp_path: Path) -> None:
     path = write_yaml(tmp_path / "tiny.yaml", TINY_PIPELINE)
     out = tmp_path / "results"
@@ -381,4 +406,3 @@ def test_learning_progress_bar_does_not_change_the_result() -> None:
     assert seen and seen[-1] == 200_000
     text = buf.getvalue()
     assert "q_learning, adapter call 1" in text
-

@@ -28,6 +28,7 @@ from auvplan.sim.log import EventRecord, ReplanRecord, RunLog, SceneInfo, StepRe
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
 
+
 def synthetic_log() -> RunLog:
     """A hand-made log with every kind of thing the page shows."""
     traj = [(1, 1, 0), (1, 1, 1), (1, 1, 2), (2, 1, 2), (3, 1, 2), (3, 2, 2), (3, 2, 1), (3, 2, 0)]
@@ -61,8 +62,9 @@ def synthetic_log() -> RunLog:
         trajectory=traj,
         step_records=records,
         adapter_calls=[
-            ReplanRecord("initial plan", 0, 0.01, 10, "value_iteration", 3, True, 12,
-                         kind="initial"),
+            ReplanRecord(
+                "initial plan", 0, 0.01, 10, "value_iteration", 3, True, 12, kind="initial"
+            ),
             ReplanRecord("deviation: drift <felt>", 3, 0.02, 1234, "value_iteration", 3, True, 7),
             ReplanRecord("camera failed", 5, 0.0, 0, "value_iteration", 0, False),
         ],
@@ -542,3 +544,127 @@ def test_the_3d_view_draws_a_metric_scene() -> None:
     assert max(obstacles["x"]) - min(obstacles["x"]) == pytest.approx(2.0)  # one cell wide
     deepest, top = scene["zaxis"]["range"]
     assert top == pytest.approx(-1.0) and deepest > 0  # the surface: half a 2 m cell above 0
+
+
+# ---------------------------------------------------------------------- a continuous run
+def continuous_page(log: RunLog, appears_at: int | None = None) -> str:
+    """The page of a continuous run in metres (5 m cells); `appears_at`: its current made
+    to appear at that step."""
+    from auvplan.report.scene import build_scene
+
+    if appears_at is not None:
+        log = copy.deepcopy(log)
+        assert log.scene is not None
+        log.scene.currents[0]["step"] = appears_at
+    return render_html(log, scene=build_scene(log, 5.0))
+
+
+def test_a_continuous_page_has_the_time_slider(continuous_log: RunLog) -> None:
+    doc = continuous_page(continuous_log, appears_at=40)
+    n = len(continuous_log.samples)
+    assert f'id="time-slider" min="0" max="{n - 1}"' in doc and 'id="time-play"' in doc
+    scene = figure(doc, "scene-plot")
+    pose = one(scene, name="vehicle at t")
+    first = continuous_log.samples[0]
+    assert pose["x"][0] == first["x"] and pose["y"][0] == first["y"]
+    camera = one(scene, name="camera view at t")
+    assert camera["type"] == "mesh3d" and camera["meta"] == {"role": "camera"}
+    currents = [t for t in scene["data"] if (t.get("meta") or {}).get("role") == "current"]
+    assert currents and all(t["meta"]["step"] == 40 for t in currents)
+    timeline = figure(doc, "timeline-plot")
+    (cursor,) = [s for s in timeline["layout"]["shapes"] if s.get("name") == "time-cursor"]
+    assert cursor["x0"] == 0.0 and cursor["yref"] == "paper"
+    # the player's data: every sample's time and pose
+    m = re.search(r"var D = (\{.*?\});\n", doc)
+    assert m is not None
+    data = json.loads(m.group(1))
+    assert len(data["t"]) == n and data["step_s"] == pytest.approx(10.0)
+    assert data["camera"]["range"] == pytest.approx(30.0)
+
+
+def test_a_grid_page_has_no_slider(pipeline_log: RunLog) -> None:
+    doc = render_html(pipeline_log)
+    assert "time-slider" not in doc and "vehicle at t" not in doc
+    assert not [
+        s
+        for s in figure(doc, "timeline-plot")["layout"].get("shapes", [])
+        if s.get("name") == "time-cursor"
+    ]
+
+
+POSE = """
+var gd = document.getElementById('scene-plot');
+for (var i = 0; i < gd.data.length; i++) {
+  if (gd.data[i].meta && gd.data[i].meta.role === 'pose') {
+    return [gd.data[i].x[0], gd.data[i].y[0], gd.data[i].z[0]]; } }
+return null;
+"""
+
+STATE = """
+var gd = document.getElementById('scene-plot'), tl = document.getElementById('timeline-plot');
+var cursor = null, cam = null, cur = [];
+tl.layout.shapes.forEach(function (s) { if (s.name === 'time-cursor') { cursor = s.x0; } });
+gd.data.forEach(function (t) {
+  if (t.meta && t.meta.role === 'camera') { cam = t.visible; }
+  if (t.meta && t.meta.role === 'current') { cur.push(t.visible); } });
+return {cursor: cursor, camera: cam, currents: cur,
+        label: document.getElementById('time-label').textContent};
+"""
+
+
+def move_slider(driver: Any, value: int) -> None:
+    driver.execute_script(
+        "var s = document.getElementById('time-slider'); s.value = arguments[0];"
+        "s.dispatchEvent(new Event('input'));",
+        value,
+    )
+    driver.execute_async_script(
+        "var done = arguments[arguments.length - 1];"
+        "requestAnimationFrame(function () { requestAnimationFrame(function () { done(); }); });"
+    )
+
+
+@pytest.mark.browser
+def test_the_slider_moves_the_vehicle_in_chromium(
+    chrome: Any, tmp_path: Path, continuous_log: RunLog
+) -> None:
+    if isinstance(chrome, str):
+        pytest.fail(chrome, pytrace=False)
+    log = continuous_log
+    page = tmp_path / "continuous.html"
+    page.write_text(continuous_page(log, appears_at=40), encoding="utf-8")
+    logs = open_page(chrome, page)
+    severe = [e for e in logs if e.get("level") == "SEVERE"]
+    assert not severe, severe
+    resources = chrome.execute_script(
+        "return performance.getEntriesByType('resource').map(function (e) { return e.name; });"
+    )
+    assert all(not str(r).startswith(("http:", "https:")) for r in resources), resources
+
+    s0 = log.samples[0]
+    assert chrome.execute_script(POSE) == pytest.approx([s0["x"], s0["y"], s0["z"]], abs=1e-3)
+    start = chrome.execute_script(STATE)
+    assert start["cursor"] == 0 and start["label"].startswith("t = 0 s")
+    assert start["currents"] and not any(start["currents"])  # it appears at step 40
+    assert start["camera"] is True
+
+    last = len(log.samples) - 1
+    move_slider(chrome, last)
+    end = log.samples[-1]
+    assert chrome.execute_script(POSE) == pytest.approx([end["x"], end["y"], end["z"]], abs=1e-3)
+    state = chrome.execute_script(STATE)
+    assert state["cursor"] == pytest.approx(end["t"] / 10.0)
+    assert all(v is True for v in state["currents"])
+    assert state["label"].startswith(f"t = {end['t']:.0f} s")
+
+    mid = len(log.samples) // 2
+    move_slider(chrome, mid)
+    m = log.samples[mid]
+    assert chrome.execute_script(POSE) == pytest.approx([m["x"], m["y"], m["z"]], abs=1e-3)
+    # the 3D view drew it: the page's scene still renders red (path) pixels
+    scene_img = load_png(chrome.find_element("id", "scene-plot").screenshot_as_png)
+    assert_not_blank(scene_img)
+    assert red_pixels(scene_img) > 50
+    assert not [e for e in chrome.get_log("browser") if e.get("level") == "SEVERE"]
+    shot = tmp_path / "continuous.png"
+    assert chrome.save_screenshot(str(shot))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 import json
+import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -373,3 +375,66 @@ def test_a_continuous_run_in_metres_is_drawn_along_its_samples(tmp_path: Path) -
     img = load_png(plot_run(log, tmp_path / "c.png", top_view=True, scene=scene))
     assert_not_blank(img)
     assert "x (m)" in render_html(log, scene=scene)
+
+
+# ---------------------------------------------------------------------- continuous runs
+def yellow_pixels(img: np.ndarray) -> int:
+    """Gold, or gold washed out (the camera's translucent footprint)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return int(np.count_nonzero((r > 0.9) & (g > 0.75) & (b < g - 0.06)))
+
+
+def test_the_metric_scene_of_a_continuous_run(continuous_log: RunLog) -> None:
+    from auvplan.report.scene import build_scene
+
+    log = continuous_log
+    scene = build_scene(log, 5.0)
+    path = scene.vehicle
+    assert len(path.times) == len(path.yaws) == len(path.points) == len(log.samples)
+    assert scene.step_s == pytest.approx(10.0)
+    (cur,) = scene.currents
+    assert cur.strength is not None
+    assert cur.speed_mps == pytest.approx(cur.strength * 5.0 / 10.0)
+    assert scene.camera is not None and scene.camera.range_m == pytest.approx(30.0)
+    # the replans where the sampled vehicle was when the adapter was called
+    assert len(scene.replans) == len(log.replans) > 0
+    for r in scene.replans:
+        pose = path.pose_at(r.record.step * 10.0)
+        assert pose is not None and r.point == pose[0] and r.point in path.points
+    fan = scene.camera.footprint((0.0, 0.0, 5.0), 0.0, 4)
+    assert fan[0] == (0.0, 0.0, 5.0) and len(fan) == 6
+    assert all(math.isclose(math.hypot(x, y), 30.0) and z == 5.0 for x, y, z in fan[1:])
+    # the grid scene of the same log has none of it
+    cells = build_scene(log)
+    assert cells.camera is None and cells.step_s is None and cells.vehicle.times == ()
+
+
+def test_continuous_figures_in_metres(tmp_path: Path, continuous_log: RunLog) -> None:
+    from auvplan.report.figures import plot_timeseries
+    from auvplan.report.scene import build_scene
+
+    scene = build_scene(continuous_log, 5.0)
+    img = load_png(plot_run(continuous_log, tmp_path / "run.png", top_view=True, scene=scene))
+    assert_not_blank(img)
+    assert red_pixels(img) > 200 and green_pixels(img) > 100
+    blind = replace(scene, camera=None)
+    no_fans = load_png(plot_run(continuous_log, tmp_path / "b.png", top_view=True, scene=blind))
+    assert yellow_pixels(img) > yellow_pixels(no_fans) + 20_000  # the camera's footprints
+    series = load_png(plot_timeseries(continuous_log, tmp_path / "time.png", scene=scene))
+    assert_not_blank(series)
+    assert red_pixels(series) > 200  # the cross-track error
+    with pytest.raises(ValueError, match="continuous"):
+        plot_timeseries(synthetic_log(), tmp_path / "grid.png")
+    assert not (tmp_path / "grid.png").exists()
+
+
+def test_the_continuous_samples_have_power_and_cross_track(continuous_log: RunLog) -> None:
+    log = continuous_log
+    assert all(len(p["power_w"]) == 5 and p["xte"] >= 0.0 for p in log.samples)
+    # the thrusters work (power above zero somewhere), and never above their rating
+    peak = max(max(p["power_w"]) for p in log.samples)
+    assert 0.0 < peak <= 1000.0 + 1e-6
+    # the current pushes the vehicle off its legs: an error of a metre or more somewhere
+    assert max(p["xte"] for p in log.samples) > 1.0
+    again = RunLog.from_dict(json.loads(json.dumps(log.to_dict())))
+    assert again.samples == log.samples and again.camera == log.camera
