@@ -24,7 +24,7 @@ from auvplan.report.summary import (
     write_summary_md,
 )
 from auvplan.sim.log import EventRecord, ReplanRecord, RunLog, SceneInfo, StepRecord
-from conftest import TINY_WHALE, tiny_run
+from conftest import TINY_PIPELINE, TINY_WHALE, tiny_run
 
 
 def synthetic_log() -> RunLog:
@@ -258,9 +258,18 @@ def test_expectations_cover_every_experiment() -> None:
 
 
 def test_demo_writes_every_file(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, pipeline_log: RunLog, whale_log: RunLog
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    pipeline_log: RunLog,
+    whale_log: RunLog,
 ) -> None:
     """run_demo with each mission run replaced by a tiny one: files, summary, exit code."""
+    from auvplan.mission.mission import Mission
+    from auvplan.mission.schema import parse_mission
+    from auvplan.sim.runner import run_mission
+
+    tiny = Mission(parse_mission(TINY_PIPELINE, "test"), "test")
+    continuous_log = run_mission(tiny, dynamics="continuous")
 
     def fake_run(scenario: str, replan: bool | None, seed: int | None) -> RunLog:
         log = copy.deepcopy(whale_log if scenario.startswith("whale") else pipeline_log)
@@ -269,7 +278,15 @@ def test_demo_writes_every_file(
         log.seed = 0 if seed is None else seed
         return log
 
+    def fake_continuous(scenario: str, replan: bool | None, seed: int | None) -> RunLog:
+        log = copy.deepcopy(continuous_log)
+        log.scenario = scenario
+        log.replanner = replan is not False
+        log.seed = 0 if seed is None else seed
+        return log
+
     monkeypatch.setattr(demo_mod, "_run_one", fake_run)
+    monkeypatch.setattr(demo_mod, "_run_one_continuous", fake_continuous)
     monkeypatch.setattr(demo_mod, "_scenario_seed", lambda name: 10)
     from auvplan.cli import app
 
@@ -291,6 +308,40 @@ def test_demo_writes_every_file(
         s["seeds"] == [10, 11, 12] or s["seeds"] == [0, 11, 12] for s in doc["whale_statistics"]
     )
     assert_not_blank(load_png(out / "fig5_4_whale_p100_p75.png"))
+    # the continuous twins: figures in metres, reports with the slider, side by side
+    stems = [demo_mod.report_name(e.key).removesuffix(".html") for e in demo_mod.EXPERIMENTS]
+    cont = {p.name for p in (out / demo_mod.CONTINUOUS_DIR).iterdir()}
+    assert cont == {f"{s}{x}" for s in stems for x in (".png", "-time.png", ".html")}
+    assert_not_blank(load_png(out / "continuous" / "pipeline-current-time.png"))
+    assert 'id="time-slider"' in (out / "continuous" / "pipeline-current.html").read_text()
+    rows = doc["continuous"]["scenarios"]
+    assert [r["scenario"] for r in rows] == [e.key for e in demo_mod.EXPERIMENTS]
+    assert all(r["dynamics"] == "continuous" and r["duration_s"] > 0 for r in rows)
+    assert doc["scenarios"][0]["dynamics"] == "grid"
+    assert doc["scenarios"][0]["duration_s"] == doc["scenarios"][0]["steps"] * 10.0
+    modes = doc["modes"]
+    assert [m["scenario"] for m in modes] == [e.key for e in demo_mod.EXPERIMENTS]
+    assert (
+        set(modes[0]["grid"])
+        == set(modes[0]["continuous"])
+        == {
+            "outcome",
+            "matched",
+            "energy_used_wh",
+            "duration_s",
+            "replans",
+            "planning_ms_total",
+        }
+    )
+    assert modes[2]["continuous"]["replans"] == len(continuous_log.replans)
+    cstats = doc["continuous"]["whale_statistics"]
+    assert [s["scenario"] for s in cstats] == list(demo_mod.WHALE_SCENARIOS)
+    assert all(s["runs"] == 3 for s in cstats)
+    assert doc["checked"] == doc["continuous"]["checked"] + 10
+    md = (out / "summary.md").read_text()
+    assert "## Grid and continuous side by side" in md
+    assert "## Whale tracking over seeds, continuous" in md
+    assert "continuous/pipeline-current-time.png" in md
 
 
 # ---------------------------------------------------------------------- the scene description

@@ -488,9 +488,17 @@ def demo(
     mcap: Annotated[
         bool, typer.Option("--mcap", help="Also write <run>.mcap (Foxglove) for each run.")
     ] = False,
+    continuous: Annotated[
+        bool,
+        typer.Option(
+            "--continuous/--grid-only",
+            help="Also fly every experiment with the continuous vehicle (figures and "
+            "reports in DIR/continuous/, the two modes side by side in the summary).",
+        ),
+    ] = True,
 ) -> None:
-    """Run the thesis experiments (chapter 5): figures 5.1-5.5, one interactive HTML report
-    per run, summary.json, summary.md.
+    """Run the thesis experiments (chapter 5) on the grid and with the continuous vehicle:
+    figures 5.1-5.5, one interactive HTML report per run, summary.json, summary.md.
 
     Exit code: 0 every run matched the thesis, 1 some did not, 2 user error.
     """
@@ -520,14 +528,16 @@ def demo(
                 console=_console(),
                 transient=False,
             ) as progress:
-                task = progress.add_task("", total=count_runs(seeds))
+                task = progress.add_task("", total=count_runs(seeds, continuous))
 
                 def advance(label: str) -> None:
                     progress.update(task, advance=1, description=label)
 
-                result = run_demo(out, seeds=seeds, jobs=jobs, on_run=advance, mcap=mcap)
+                result = run_demo(
+                    out, seeds=seeds, jobs=jobs, on_run=advance, mcap=mcap, continuous=continuous
+                )
         else:
-            result = run_demo(out, seeds=seeds, jobs=jobs, mcap=mcap)
+            result = run_demo(out, seeds=seeds, jobs=jobs, mcap=mcap, continuous=continuous)
     if not quiet:
         _print_demo(_console(), result)
     typer.echo(str(result.summary_md))
@@ -542,28 +552,36 @@ def _print_demo(console: Console, result: Any) -> None:
 
     table = Table(show_edge=False, pad_edge=False)
     table.add_column("scenario", no_wrap=True)
-    table.add_column("outcome", no_wrap=True, min_width=9)
-    table.add_column("steps", justify="right", min_width=5)
-    table.add_column("Wh", justify="right", min_width=6)
-    table.add_column("replans", justify="right", min_width=7)
-    table.add_column("thesis", no_wrap=True, min_width=5)
-    for r in result.results:
-        log = r.log
-        style = _OUTCOME_STYLE.get(log.outcome, "bold")
-        match = {True: "[green]match[/green]", False: "[red]DIFFERS[/red]", None: "-"}[r.matched]
-        table.add_row(
-            escape(r.key),
-            f"[{style}]{log.outcome}[/{style}]",
-            str(log.steps),
-            f"{log.energy_used_wh:.1f}",
-            str(count_replans(log)),
-            match,
-        )
+    modes = [("", result.results)]
+    if result.continuous:
+        modes = [("grid ", result.results), ("continuous ", result.continuous)]
+    for mode, _ in modes:
+        table.add_column(f"{mode}outcome", no_wrap=True, min_width=9)
+        table.add_column("steps", justify="right", min_width=5)
+        table.add_column("Wh", justify="right", min_width=6)
+        table.add_column("replans", justify="right", min_width=7)
+        table.add_column("thesis", no_wrap=True, min_width=5)
+    for i, r in enumerate(result.results):
+        cells = [escape(r.key)]
+        for _, runs in modes:
+            run = runs[i]
+            log = run.log
+            style = _OUTCOME_STYLE.get(log.outcome, "bold")
+            match = {True: "[green]match[/green]", False: "[red]DIFFERS[/red]", None: "-"}
+            cells += [
+                f"[{style}]{log.outcome}[/{style}]",
+                str(log.steps),
+                f"{log.energy_used_wh:.1f}",
+                str(count_replans(log)),
+                match[run.matched],
+            ]
+        table.add_row(*cells)
     console.print(table)
-    for s in result.whale_stats:
+    both = [("", result.whale_stats), ("continuous ", result.continuous_whale_stats)]
+    for mode, s in ((m, s) for m, stats in both for s in stats):
         first = s.get("mean_first_perceived_step")
         console.print(
-            f"{s['scenario']} over {s['runs']} seeds: returned to start "
+            f"{mode}{s['scenario']} over {s['runs']} seeds: returned to start "
             f"{100 * (s.get('returned_to_start_rate') or 0):.0f} %, completed "
             f"{100 * (s.get('completed_rate') or 0):.0f} %, first seen at step "
             f"{first if first is not None else '-'}, tracked "

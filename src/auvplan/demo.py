@@ -14,6 +14,13 @@ of "run many missions": each run is a :class:`~auvplan.campaign.spec.RunSpec`, e
 (`jobs` > 1), and mapped to the same row a campaign stores; the whale-over-seeds statistics
 are computed from those rows (:func:`auvplan.campaign.stats.whale_statistics`).
 
+Every experiment is run twice: on the thesis's grid, and flown by the continuous vehicle
+(``dynamics: continuous``: a 4-DOF model in metres; the adapter still plans on the grid).
+The continuous runs' figures (in metres, :func:`auvplan.report.figures.plot_run` of the
+metric scene and :func:`~auvplan.report.figures.plot_timeseries`) and HTML reports (with a
+time slider) go into ``continuous/``; the summaries put the two modes side by side and give
+the whale-over-seeds statistics of both (:data:`CONTINUOUS_DIR`, :func:`continuous_label`).
+
 Beside the thesis's whale scenarios the demo runs their belief-tracker twins
 (:data:`BELIEF_SCENARIOS`, `mission.tracker: belief`) over the same number of seeds and
 writes both trackers side by side, level by level, into trackers.md and trackers.json
@@ -37,6 +44,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "BELIEF_SCENARIOS",
+    "CONTINUOUS_DIR",
     "EXPECTED",
     "EXPERIMENTS",
     "FIGURES",
@@ -44,6 +52,7 @@ __all__ = [
     "DemoResult",
     "Expectation",
     "Experiment",
+    "continuous_label",
     "count_runs",
     "report_name",
     "run_demo",
@@ -146,6 +155,13 @@ WHALE_SCENARIOS: tuple[str, ...] = ("whale-p100", "whale-p75", "whale-p50", "wha
 BELIEF_SCENARIOS: dict[str, str] = {name: f"{name}-belief" for name in WHALE_SCENARIOS}
 
 DEFAULT_SEEDS = 20
+#: The subfolder of the continuous runs' figures and reports.
+CONTINUOUS_DIR = "continuous"
+
+
+def continuous_label(label: str) -> str:
+    """The label of a run's continuous twin: "pipeline-current [continuous]"."""
+    return f"{label} [continuous]"
 
 
 @dataclass
@@ -155,12 +171,14 @@ class DemoResult:
     out: Path
     results: list[Any]  # list[ScenarioResult]
     whale_stats: list[dict[str, Any]] = field(default_factory=list)
+    continuous: list[Any] = field(default_factory=list)  # list[ScenarioResult]
+    continuous_whale_stats: list[dict[str, Any]] = field(default_factory=list)
     tracker_stats: list[dict[str, Any]] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
 
     @property
     def all_matched(self) -> bool:
-        return all(r.matched is not False for r in self.results)
+        return all(r.matched is not False for r in [*self.results, *self.continuous])
 
     @property
     def summary_md(self) -> Path:
@@ -176,9 +194,36 @@ def _run_one(scenario: str, replan: bool | None, seed: int | None) -> RunLog:
     return simulate_run(make_run(scenario, seed=seed, replan=replan))
 
 
+def _run_one_continuous(scenario: str, replan: bool | None, seed: int | None) -> RunLog:
+    """One demo run of a bundled scenario flown by the continuous vehicle."""
+    from auvplan.mission.mission import load_mission
+    from auvplan.sim.runner import run_mission
+
+    return run_mission(load_mission(scenario), replan=replan, seed=seed, dynamics="continuous")
+
+
 def _simulate(run: RunSpec) -> RunLog:
-    """The campaign engine's hook: a demo run is `_run_one` of its scenario."""
+    """The campaign engine's hook: a demo run is `_run_one` of its scenario (or
+    `_run_one_continuous`, for a continuous twin)."""
+    if run.data.get("dynamics") == "continuous":
+        return _run_one_continuous(run.mission, run.replan, run.seed)
     return _run_one(run.mission, run.replan, run.seed)
+
+
+def _continuous_twin(run: RunSpec) -> RunSpec:
+    """The same run flown by the continuous vehicle: the file's data with `dynamics:
+    continuous`, its own key, its label marked (`continuous_label`)."""
+    from dataclasses import replace
+
+    from auvplan.campaign.spec import run_key
+
+    data = {**run.data, "dynamics": "continuous"}
+    return replace(
+        run,
+        data=data,
+        key=run_key(data, run.seed, run.replan, run.repeat),
+        label=continuous_label(run.label),
+    )
 
 
 def _scenario_seed(scenario: str) -> int:
@@ -211,10 +256,12 @@ def _belief_jobs(seeds: int) -> list[tuple[str, int]]:
     return jobs
 
 
-def count_runs(seeds: int) -> int:
-    """How many mission runs `run_demo(seeds=seeds)` makes (for a progress bar)."""
+def count_runs(seeds: int, continuous: bool = True) -> int:
+    """How many mission runs `run_demo(seeds=seeds, continuous=continuous)` makes (for a
+    progress bar): with `continuous`, the experiments and the thesis whale seeds twice."""
     thesis = len(WHALE_SCENARIOS) * (seeds - 1) if seeds > 1 else 0
-    return len(EXPERIMENTS) + thesis + (len(BELIEF_SCENARIOS) * seeds if seeds >= 1 else 0)
+    twins = (len(EXPERIMENTS) + thesis) if continuous else 0
+    return len(EXPERIMENTS) + thesis + twins + (len(BELIEF_SCENARIOS) * seeds if seeds >= 1 else 0)
 
 
 def report_name(key: str) -> str:
@@ -239,8 +286,12 @@ def run_demo(
     jobs: int = 1,
     on_run: Callable[[str], None] | None = None,
     mcap: bool = False,
+    continuous: bool = True,
 ) -> DemoResult:
     """Run every experiment, write the figures and summaries into `out`.
+
+    `continuous`: also fly every experiment (and the thesis whale scenarios' seeds) with
+    the continuous vehicle; their figures and reports go into ``out/continuous/``.
 
     `seeds`: runs per whale scenario for the statistics (0 or 1: none beyond the main run).
     `jobs`: worker processes (1: run here, in order). `on_run(label)` is called after each
@@ -263,11 +314,19 @@ def run_demo(
         make_run(e.scenario, _scenario_seed(e.scenario), e.replan, "demo", e.key)
         for e in EXPERIMENTS
     ]
+    seed_runs = [
+        make_run(name, seed, None, "demo", f"{name} seed {seed}")
+        for name, seed in _seed_jobs(seeds)
+    ]
+    runs += seed_runs
     runs += [
         make_run(name, seed, None, "demo", f"{name} seed {seed}")
-        for name, seed in _seed_jobs(seeds) + _belief_jobs(seeds)
+        for name, seed in _belief_jobs(seeds)
     ]
-    logs, rows = _run_all(runs, jobs, on_run)
+    twins = (
+        [_continuous_twin(r) for r in runs[: len(EXPERIMENTS)] + seed_runs] if continuous else []
+    )
+    logs, rows = _run_all(runs + twins, jobs, on_run)
 
     figure_of = {keys[0]: name for name, keys, _ in FIGURES if len(keys) == 1}
     for name, keys, _ in FIGURES:
@@ -302,16 +361,29 @@ def run_demo(
             trackers.append(tracker_statistics(twin, [g.to_dict() for g in twin_logs]))
 
     demo = DemoResult(target, results, stats, trackers)
+    if continuous:
+        demo.continuous = _continuous_results(runs[: len(EXPERIMENTS)], logs)
+        if seeds >= 1:
+            for name in WHALE_SCENARIOS:
+                members = [rows[continuous_label(name)]] + [
+                    rows[continuous_label(r.label)] for r in seed_runs if r.mission == name
+                ]
+                demo.continuous_whale_stats.append(whale_statistics(name, members))
+    for r, run in zip(results, runs, strict=False):
+        r.step_s = run.step_seconds
     demo.files += _write_figures(target, logs)
     demo.files += _write_reports(target, logs)
+    if continuous:
+        demo.files += _write_continuous(target, demo.continuous)
     if mcap:
         from auvplan.export.mcap import write_run_mcap
 
         for e in EXPERIMENTS:
             name = report_name(e.key).removesuffix(".html") + ".mcap"
             demo.files.append(write_run_mcap(logs[e.key], target / name, mission=e.scenario))
-    demo.files.append(write_summary_json(results, target / "summary.json", stats))
-    demo.files.append(write_summary_md(results, target / "summary.md", stats))
+    both = (demo.continuous, demo.continuous_whale_stats)
+    demo.files.append(write_summary_json(results, target / "summary.json", stats, *both))
+    demo.files.append(write_summary_md(results, target / "summary.md", stats, *both))
     if trackers:
         demo.files += _write_trackers(target, trackers)
     return demo
@@ -373,6 +445,50 @@ def _write_reports(out: Path, logs: dict[str, RunLog]) -> list[Path]:
         write_html(logs[e.key], out / report_name(e.key), title=titles.get(e.key))
         for e in EXPERIMENTS
     ]
+
+
+# ---------------------------------------------------------------------- continuous runs
+def _continuous_results(experiments: Sequence[RunSpec], logs: Mapping[str, RunLog]) -> list[Any]:
+    """One ScenarioResult per experiment's continuous twin, with the same expectation;
+    its figures and report in CONTINUOUS_DIR."""
+    from auvplan.report.summary import ScenarioResult
+
+    out = []
+    for e, run in zip(EXPERIMENTS, experiments, strict=True):
+        stem = f"{CONTINUOUS_DIR}/{report_name(e.key).removesuffix('.html')}"
+        out.append(
+            ScenarioResult(
+                key=e.key,
+                log=logs[continuous_label(e.key)],
+                expected=EXPECTED[e.key].values if e.key in EXPECTED else {},
+                thesis=EXPECTED[e.key].text if e.key in EXPECTED else "",
+                figure=f"{stem}.png",
+                html=f"{stem}.html",
+                step_s=run.step_seconds,
+                time_figure=f"{stem}-time.png",
+            )
+        )
+    return out
+
+
+def _write_continuous(out: Path, results: Sequence[Any]) -> list[Path]:
+    """The continuous runs' figures in metres (the path with its plan view, and against
+    time) and their HTML reports with the time slider, into out/CONTINUOUS_DIR."""
+    from auvplan.mission.mission import load_mission
+    from auvplan.report.figures import plot_run, plot_timeseries
+    from auvplan.report.html import write_html
+    from auvplan.report.scene import build_scene
+
+    (out / CONTINUOUS_DIR).mkdir(exist_ok=True)
+    files: list[Path] = []
+    for r in results:
+        exp = next(e for e in EXPERIMENTS if e.key == r.key)
+        scene = build_scene(r.log, load_mission(exp.scenario).frame.cell_size_m)
+        title = f"{r.key}, continuous"
+        files.append(plot_run(r.log, out / r.figure, title=title, top_view=True, scene=scene))
+        files.append(plot_timeseries(r.log, out / r.time_figure, title=title, scene=scene))
+        files.append(write_html(r.log, out / r.html, title=title, scene=scene))
+    return files
 
 
 # ---------------------------------------------------------------------- the two trackers

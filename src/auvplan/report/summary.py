@@ -25,6 +25,7 @@ from auvplan.sim.log import RunLog
 __all__ = [
     "ScenarioResult",
     "matches",
+    "modes_table",
     "summary_document",
     "summary_table",
     "write_summary_json",
@@ -39,7 +40,10 @@ class ScenarioResult:
     `key` names the experiment ("pipeline-current", "pipeline-current --no-replan");
     `expected` maps keys of ``log.to_dict()`` to required values (empty: no expectation);
     `thesis` says the expected behaviour in words; `figure` is the file it is drawn in;
-    `html` the file of its interactive report (:mod:`auvplan.report.html`).
+    `html` the file of its interactive report (:mod:`auvplan.report.html`); `step_s` the
+    mission's step length (s), for a grid run's simulated time (steps · step_s; a
+    continuous log has its own `duration_s`); `time_figure` a continuous run's figure
+    against time.
     """
 
     key: str
@@ -48,6 +52,16 @@ class ScenarioResult:
     thesis: str = ""
     figure: str | None = None
     html: str | None = None
+    step_s: float | None = None
+    time_figure: str | None = None
+
+    @property
+    def duration_s(self) -> float | None:
+        """The simulated time of the run (s): a continuous log's, a grid run's steps ·
+        step_s; None for a grid run whose step length is not known."""
+        if self.log.dynamics == "continuous":
+            return round(self.log.duration_s, 3)
+        return None if self.step_s is None else round(self.log.steps * self.step_s, 3)
 
     @property
     def matched(self) -> bool | None:
@@ -73,12 +87,14 @@ def summary_row(result: ScenarioResult) -> dict[str, Any]:
     pipeline = log.pipeline or {}
     return {
         "scenario": result.key,
+        "dynamics": log.dynamics,
         "mission_type": log.mission_type,
         "replanner": log.replanner,
         "seed": log.seed,
         "outcome": log.outcome,
         "reason": log.reason,
         "steps": log.steps,
+        "duration_s": result.duration_s,
         "energy_used_wh": round(log.energy_used_wh, 3),
         "replans": count_replans(log),
         "adapter_calls": len(log.adapter_calls),
@@ -93,6 +109,7 @@ def summary_row(result: ScenarioResult) -> dict[str, Any]:
         "matched": result.matched,
         "figure": result.figure,
         "html": result.html,
+        **({"time_figure": result.time_figure} if result.time_figure else {}),
     }
 
 
@@ -105,15 +122,47 @@ def _describe(expected: Mapping[str, Any]) -> str:
     return ", ".join(f"{k} = {v}" for k, v in expected.items())
 
 
+#: What the side-by-side table compares of the two modes, per scenario.
+MODE_FIELDS = ("outcome", "matched", "energy_used_wh", "duration_s", "replans", "planning_ms_total")
+
+
+def modes_table(
+    grid: Sequence[Mapping[str, Any]], continuous: Sequence[Mapping[str, Any]]
+) -> list[dict[str, Any]]:
+    """The grid and the continuous summary rows of each scenario side by side: one object
+    per scenario (in the grid's order), {scenario, grid: {...}, continuous: {...}} with the
+    MODE_FIELDS of each (continuous None where the scenario has no continuous run)."""
+    by_key = {r["scenario"]: r for r in continuous}
+    return [
+        {
+            "scenario": g["scenario"],
+            "grid": {k: g.get(k) for k in MODE_FIELDS},
+            "continuous": None
+            if g["scenario"] not in by_key
+            else {k: by_key[g["scenario"]].get(k) for k in MODE_FIELDS},
+        }
+        for g in grid
+    ]
+
+
+def _checked(rows: Sequence[Mapping[str, Any]]) -> list[bool]:
+    return [r["matched"] for r in rows if r["matched"] is not None]
+
+
 def summary_document(
-    results: Sequence[ScenarioResult], whale_stats: Sequence[Mapping[str, Any]] = ()
+    results: Sequence[ScenarioResult],
+    whale_stats: Sequence[Mapping[str, Any]] = (),
+    continuous: Sequence[ScenarioResult] = (),
+    continuous_whale_stats: Sequence[Mapping[str, Any]] = (),
 ) -> dict[str, Any]:
-    """The object written to summary.json."""
+    """The object written to summary.json: the grid runs (`scenarios`, `whale_statistics`)
+    and, when given, the continuous runs of the same experiments (`continuous`) with both
+    modes side by side (`modes`); `all_matched`, `matched` and `checked` cover both."""
     from auvplan import __version__
 
     rows = summary_table(results)
-    checked = [r["matched"] for r in rows if r["matched"] is not None]
-    return {
+    checked = _checked(rows)
+    doc: dict[str, Any] = {
         "auvplan_version": __version__,
         "all_matched": all(checked),
         "matched": sum(1 for m in checked if m),
@@ -121,16 +170,32 @@ def summary_document(
         "scenarios": rows,
         "whale_statistics": [dict(s) for s in whale_stats],
     }
+    if continuous:
+        crows = summary_table(continuous)
+        cchecked = _checked(crows)
+        doc["continuous"] = {
+            "all_matched": all(cchecked),
+            "matched": sum(1 for m in cchecked if m),
+            "checked": len(cchecked),
+            "scenarios": crows,
+            "whale_statistics": [dict(s) for s in continuous_whale_stats],
+        }
+        doc["modes"] = modes_table(rows, crows)
+        both = checked + cchecked
+        doc.update(all_matched=all(both), matched=sum(1 for m in both if m), checked=len(both))
+    return doc
 
 
 def write_summary_json(
     results: Sequence[ScenarioResult],
     path: str | Path,
     whale_stats: Sequence[Mapping[str, Any]] = (),
+    continuous: Sequence[ScenarioResult] = (),
+    continuous_whale_stats: Sequence[Mapping[str, Any]] = (),
 ) -> Path:
     """Write summary.json (atomically). Returns the path."""
     target = Path(path)
-    doc = summary_document(results, whale_stats)
+    doc = summary_document(results, whale_stats, continuous, continuous_whale_stats)
     atomic_write_text(target, json_text(doc, indent=2) + "\n")
     return target
 
@@ -188,24 +253,83 @@ def _pct(value: Any) -> Any:
     return f"{100.0 * value:.0f} %" if isinstance(value, float) else value
 
 
+_MODE_TITLES = {
+    "outcome": "Outcome",
+    "matched": "Match",
+    "energy_used_wh": "Energy (Wh)",
+    "duration_s": "Duration (s)",
+    "replans": "Replans",
+    "planning_ms_total": "Planning (ms)",
+}
+
+
+def _modes_md(modes: Sequence[Mapping[str, Any]]) -> str:
+    """The side-by-side table: per field, the grid's value, then the continuous run's."""
+    columns = [("scenario", "Scenario")]
+    flat: list[dict[str, Any]] = []
+    for k in MODE_FIELDS:
+        columns += [(f"grid {k}", f"{_MODE_TITLES[k]}, grid"), (f"cont {k}", "continuous")]
+    for m in modes:
+        row: dict[str, Any] = {"scenario": m["scenario"]}
+        for k in MODE_FIELDS:
+            row[f"grid {k}"] = (m.get("grid") or {}).get(k)
+            row[f"cont {k}"] = (m.get("continuous") or {}).get(k)
+        flat.append(row)
+    return _md_table(flat, columns)
+
+
+def _whale_md(stats_doc: Sequence[Mapping[str, Any]], heading: str) -> list[str]:
+    stats = [{k: (_pct(v) if k.endswith("_rate") else v) for k, v in s.items()} for s in stats_doc]
+    seeds = stats_doc[0].get("seeds") or []
+    return [
+        heading,
+        "",
+        "Each whale scenario run once per seed"
+        + (f" ({len(seeds)} seeds each)." if seeds else "."),
+        "",
+        "Thesis 5.3: 100 % and 75 % behave alike; at 50 % the whale is seen a few steps "
+        "late; at 25 % the vehicle starts tracking, loses the whale and returns to the "
+        "start.",
+        "",
+        _md_table(stats, _STATS_COLUMNS),
+        "",
+    ]
+
+
 def summary_markdown(
-    results: Sequence[ScenarioResult], whale_stats: Sequence[Mapping[str, Any]] = ()
+    results: Sequence[ScenarioResult],
+    whale_stats: Sequence[Mapping[str, Any]] = (),
+    continuous: Sequence[ScenarioResult] = (),
+    continuous_whale_stats: Sequence[Mapping[str, Any]] = (),
 ) -> str:
     """The text of summary.md."""
-    doc = summary_document(results, whale_stats)
+    doc = summary_document(results, whale_stats, continuous, continuous_whale_stats)
     rows = doc["scenarios"]
+    modes = " (each experiment in both modes, grid and continuous)" if continuous else ""
     lines = [
         "# auvplan demo: the thesis experiments",
         "",
-        f"auvplan {doc['auvplan_version']}. {doc['matched']} of {doc['checked']} runs match "
-        "the outcome the thesis (chapter 5) leads one to expect.",
+        f"auvplan {doc['auvplan_version']}. {doc['matched']} of {doc['checked']} runs{modes} "
+        "match the outcome the thesis (chapter 5) leads one to expect.",
         "",
         "Replans count the mission adapter's calls after the initial one (the initial plan, "
         "or a whale's first follow policy); planning times cover every adapter call.",
         "",
-        _md_table(rows, _MD_COLUMNS),
-        "",
     ]
+    if continuous:
+        lines += [
+            "## Grid and continuous side by side",
+            "",
+            "The same experiments on the thesis's grid (one cell a step) and flown by the "
+            "continuous vehicle (a 4-DOF model in metres, its controllers at 10 Hz; the "
+            "adapter still plans on the grid, its map). Duration: the simulated time.",
+            "",
+            _modes_md(doc["modes"]),
+            "",
+            "## Grid runs",
+            "",
+        ]
+    lines += [_md_table(rows, _MD_COLUMNS), ""]
     figures = [(r["scenario"], r["figure"]) for r in rows if r.get("figure")]
     if figures:
         lines += ["## Figures", ""]
@@ -223,24 +347,29 @@ def summary_markdown(
         lines += [f"- {key}: [{page}]({page})" for key, page in reports]
         lines.append("")
     if whale_stats:
-        stats = [
-            {k: (_pct(v) if k.endswith("_rate") else v) for k, v in s.items()}
-            for s in doc["whale_statistics"]
+        title = "## Whale tracking over seeds" + (", grid" if continuous else "")
+        lines += _whale_md(doc["whale_statistics"], title)
+    if continuous:
+        crows = doc["continuous"]["scenarios"]
+        lines += ["## Continuous runs", "", _md_table(crows, _MD_COLUMNS), ""]
+        figures = [
+            (r["scenario"], f) for r in crows for f in (r.get("figure"), r.get("time_figure")) if f
         ]
-        seeds = doc["whale_statistics"][0].get("seeds") or []
-        lines += [
-            "## Whale tracking over seeds",
-            "",
-            "Each whale scenario run once per seed"
-            + (f" ({len(seeds)} seeds each)." if seeds else "."),
-            "",
-            "Thesis 5.3: 100 % and 75 % behave alike; at 50 % the whale is seen a few steps "
-            "late; at 25 % the vehicle starts tracking, loses the whale and returns to the "
-            "start.",
-            "",
-            _md_table(stats, _STATS_COLUMNS),
-            "",
-        ]
+        if figures:
+            lines += ["### Continuous figures (in metres)", ""]
+            lines += [f"- {key}: [{fig}]({fig})" for key, fig in figures]
+            lines.append("")
+        reports = [(r["scenario"], r["html"]) for r in crows if r.get("html")]
+        if reports:
+            lines += [
+                "### Continuous interactive reports (with a time slider)",
+                "",
+            ]
+            lines += [f"- {key}: [{page}]({page})" for key, page in reports]
+            lines.append("")
+        if continuous_whale_stats:
+            cstats = doc["continuous"]["whale_statistics"]
+            lines += _whale_md(cstats, "## Whale tracking over seeds, continuous")
     return "\n".join(lines)
 
 
@@ -248,8 +377,12 @@ def write_summary_md(
     results: Sequence[ScenarioResult],
     path: str | Path,
     whale_stats: Sequence[Mapping[str, Any]] = (),
+    continuous: Sequence[ScenarioResult] = (),
+    continuous_whale_stats: Sequence[Mapping[str, Any]] = (),
 ) -> Path:
-    """Write summary.md (atomically): a Markdown table with one row per run."""
+    """Write summary.md (atomically): a Markdown table with one row per run; with
+    `continuous`, the two modes side by side first."""
     target = Path(path)
-    atomic_write_text(target, summary_markdown(results, whale_stats))
+    text = summary_markdown(results, whale_stats, continuous, continuous_whale_stats)
+    atomic_write_text(target, text)
     return target
