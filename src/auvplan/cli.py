@@ -550,33 +550,30 @@ def _print_demo(console: Console, result: Any) -> None:
 
     from auvplan.report.figures import count_replans
 
-    table = Table(show_edge=False, pad_edge=False)
-    table.add_column("scenario", no_wrap=True)
     modes = [("", result.results)]
-    if result.continuous:
-        modes = [("grid ", result.results), ("continuous ", result.continuous)]
-    for mode, _ in modes:
-        table.add_column(f"{mode}outcome", no_wrap=True, min_width=9)
+    if result.continuous:  # one table a mode: both in one are too wide for a terminal
+        modes = [("grid", result.results), ("continuous", result.continuous)]
+    match = {True: "[green]match[/green]", False: "[red]DIFFERS[/red]", None: "-"}
+    for mode, runs in modes:
+        table = Table(title=mode or None, title_justify="left", show_edge=False, pad_edge=False)
+        table.add_column("scenario", no_wrap=True)
+        table.add_column("outcome", no_wrap=True, min_width=9)
         table.add_column("steps", justify="right", min_width=5)
         table.add_column("Wh", justify="right", min_width=6)
         table.add_column("replans", justify="right", min_width=7)
         table.add_column("thesis", no_wrap=True, min_width=5)
-    for i, r in enumerate(result.results):
-        cells = [escape(r.key)]
-        for _, runs in modes:
-            run = runs[i]
-            log = run.log
+        for r in runs:
+            log = r.log
             style = _OUTCOME_STYLE.get(log.outcome, "bold")
-            match = {True: "[green]match[/green]", False: "[red]DIFFERS[/red]", None: "-"}
-            cells += [
+            table.add_row(
+                escape(r.key),
                 f"[{style}]{log.outcome}[/{style}]",
                 str(log.steps),
                 f"{log.energy_used_wh:.1f}",
                 str(count_replans(log)),
-                match[run.matched],
-            ]
-        table.add_row(*cells)
-    console.print(table)
+                match[r.matched],
+            )
+        console.print(table)
     both = [("", result.whale_stats), ("continuous ", result.continuous_whale_stats)]
     for mode, s in ((m, s) for m, stats in both for s in stats):
         first = s.get("mean_first_perceived_step")

@@ -171,10 +171,10 @@ class DemoResult:
     out: Path
     results: list[Any]  # list[ScenarioResult]
     whale_stats: list[dict[str, Any]] = field(default_factory=list)
-    continuous: list[Any] = field(default_factory=list)  # list[ScenarioResult]
-    continuous_whale_stats: list[dict[str, Any]] = field(default_factory=list)
     tracker_stats: list[dict[str, Any]] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
+    continuous: list[Any] = field(default_factory=list)  # list[ScenarioResult]
+    continuous_whale_stats: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def all_matched(self) -> bool:
