@@ -22,6 +22,8 @@ The package's modules, one piece each:
 * ``timeline``: the timeline's lanes and panels;
 * ``page``: the page assembled around them (heading, tiles, legend, tables);
 * ``common``: the colours, the font and the hover-text helpers they share;
+* ``playback``: a continuous run's time slider (the pose, the camera's fan and the
+  timeline's cursor at time t, and the page's script that moves them);
 * ``style.css``: the page's style sheet, package data, inlined into every page.
 
 Only the :class:`~auvplan.sim.log.RunLog` is read. plotly is imported inside the functions,
