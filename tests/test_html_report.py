@@ -582,6 +582,24 @@ def test_a_continuous_page_has_the_time_slider(continuous_log: RunLog) -> None:
     assert data["camera"]["range"] == pytest.approx(30.0)
 
 
+def test_a_continuous_whale_page_plays_the_whale_too() -> None:
+    from auvplan.mission.mission import Mission
+    from auvplan.mission.schema import parse_mission
+    from auvplan.report.scene import build_scene
+    from auvplan.sim.runner import run_mission
+    from conftest import TINY_WHALE
+
+    log = run_mission(Mission(parse_mission(TINY_WHALE, "test"), "test"), dynamics="continuous")
+    doc = render_html(log, scene=build_scene(log, 5.0))
+    whale = one(figure(doc, "scene-plot"), name="whale at t")
+    assert whale["meta"] == {"role": "whale"}
+    m = re.search(r"var D = (\{.*?\});\n", doc)
+    assert m is not None
+    positions = json.loads(m.group(1))["whale"]
+    assert len(positions) == log.steps + 1  # t = 0 .. steps: after step t - 1
+    assert "the whale at t" in doc
+
+
 def test_a_grid_page_has_no_slider(pipeline_log: RunLog) -> None:
     doc = render_html(pipeline_log)
     assert "time-slider" not in doc and "vehicle at t" not in doc

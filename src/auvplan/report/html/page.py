@@ -259,6 +259,8 @@ def _legend_items(log: RunLog, scene: Scene) -> list[tuple[str, str, str]]:
         items.append(("dot", VEHICLE, "vehicle at the slider's time t, a line along its yaw"))
         if scene.camera is not None:
             items.append(("band", CAMERA, "the camera's field of view at t (while it works)"))
+        if scene.whale is not None:
+            items.append(("dot", WHALE, "the whale at t"))
     return items
 
 

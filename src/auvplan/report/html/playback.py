@@ -10,7 +10,8 @@ timeline, sets t, and the pose, the camera's view, the currents and the cursor f
 
 The geometry at t is that of the scene description: the poses are the scene's samples, the
 fan is :meth:`~auvplan.report.scene.CameraView.footprint` (the script below computes the
-same fan in the browser), the currents' steps and the step length are the scene's. A grid
+same fan in the browser), the currents' steps and the step length are the scene's; a
+whale mission also shows the whale at t (its position after the steps done by then). A grid
 run has no slider (its path has no times).
 """
 
@@ -19,7 +20,7 @@ from __future__ import annotations
 import json
 from typing import TYPE_CHECKING, Any
 
-from auvplan.report.html.common import VEHICLE
+from auvplan.report.html.common import VEHICLE, WHALE
 from auvplan.report.scene import Scene
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -57,12 +58,27 @@ def add_pose_traces(fig: Figure, scene: Scene) -> None:
             **_pose_xyz(scene, point, yaw),
             mode="lines+markers",
             line={"color": "black", "width": 6},
-            marker={"size": [7, 0], "color": VEHICLE, "line": {"color": "black", "width": 1}},
+            marker={"size": [10, 0], "color": VEHICLE, "line": {"color": "black", "width": 1}},
             name="vehicle at t",
             hoverinfo="skip",
             meta={"role": "pose"},
         )
     )
+    whale = _whale_at(scene)
+    if whale:
+        first = next((p for p in whale if p is not None), None)
+        fig.add_trace(
+            go.Scatter3d(
+                x=[None if first is None else first[0]],
+                y=[None if first is None else first[1]],
+                z=[None if first is None else first[2]],
+                mode="markers",
+                marker={"size": 10, "color": WHALE, "line": {"color": "black", "width": 1}},
+                name="whale at t",
+                hoverinfo="skip",
+                meta={"role": "whale"},
+            )
+        )
     if scene.camera is not None:
         fan = scene.camera.footprint(point, yaw, FAN_POINTS)
         fig.add_trace(
@@ -81,6 +97,13 @@ def add_pose_traces(fig: Figure, scene: Scene) -> None:
                 meta={"role": "camera"},
             )
         )
+
+
+def _whale_at(scene: Scene) -> list[Any]:
+    """The whale's position after each step (index: steps done), None where unknown."""
+    if scene.whale is None:
+        return []
+    return [None if p is None else [round(v, 3) for v in p] for p in scene.whale.positions]
 
 
 def _pose_xyz(scene: Scene, point: Any, yaw: float) -> dict[str, list[float]]:
@@ -121,6 +144,7 @@ def _data(scene: Scene) -> dict[str, Any]:
         "step_s": step_s,
         "reach": 1.5 * scene.pitch,
         "fan": FAN_POINTS,
+        "whale": _whale_at(scene),
         "camera": None
         if cam is None
         else {
@@ -173,6 +197,12 @@ _SCRIPT = """
     if (cam.length && D.camera) {
       var f = fan(i), on = D.camera.lost_t === null || t < D.camera.lost_t;
       Plotly.restyle(scene, {x: [f[0]], y: [f[1]], z: [f[2]], visible: on}, cam);
+    }
+    var wh = find(scene, "whale");
+    if (wh.length && D.whale.length) {
+      var w = D.whale[Math.min(D.whale.length - 1, Math.floor(t / D.step_s + 1e-9))];
+      Plotly.restyle(scene, {x: [[w ? w[0] : null]], y: [[w ? w[1] : null]],
+                             z: [[w ? w[2] : null]]}, wh);
     }
     if (cur.length) {
       var vis = cur.map(function (k) {
