@@ -3,7 +3,10 @@
 
 - thesis (WhaleFollower): the last sightings (WorldModel.whale); the track is lost after
   `track_timeout` steps unseen; the follow policy is the relative whale MDP solved for the
-  estimated course, re-solved when the estimate changes.
+  estimated course, re-solved when the estimate changes, and when the visibility the
+  camera measures (camera_range_factor k, turbid water) moves by more than
+  VISIBILITY_HYSTERESIS from the k of the policy: the policy is then planned with the
+  range k * range and the stand-off band that range covers (adapter/whale.py).
 - belief (following_belief.BeliefFollower): planned on the world model's particle filter.
 
 Both trackers (registry: trackers.py) stay inside the mission area and never move within
@@ -14,7 +17,7 @@ the mean's cell).
 from __future__ import annotations
 
 from auvplan.adapter.adapter import MissionAdapter
-from auvplan.adapter.whale import WhalePolicy
+from auvplan.adapter.whale import VISIBILITY_HYSTERESIS, WhalePolicy
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Decision, Primitive
 from auvplan.mission.schema import WhaleMission
@@ -59,6 +62,7 @@ class WhaleFollower:
         self.record = record
         self.course = CourseFilter()
         self.policy: WhalePolicy | None = None
+        self.policy_range_factor = 1.0  # the visibility k the policy was planned with
         self.first_perceived_step: int | None = None
         self.tracking_steps = 0
         self.lost_step: int | None = None
@@ -91,23 +95,44 @@ class WhaleFollower:
             return None
         if self.tracking_steps >= m.follow_steps:
             return None
-        self._ensure_policy(track, step)
+        self._ensure_policy(track, step, vehicle.camera_range_factor)
         return Decision(self._follow_action(vehicle, track.predict(step)), prim.describe())
 
-    def _ensure_policy(self, track: WhaleTrack, step: int) -> None:
+    def _ensure_policy(self, track: WhaleTrack, step: int, range_factor: float = 1.0) -> None:
         """Ask the adapter for a follow policy when the filtered course changes beyond its
-        hysteresis (world/whale_course.py), not at every jump of the raw estimate."""
+        hysteresis (world/whale_course.py), not at every jump of the raw estimate, or when
+        the visibility `range_factor` moved by more than VISIBILITY_HYSTERESIS from the
+        policy's (one request when both happen: the course cause first)."""
         course = self.course.update(track.velocity, track.step)
-        if course is None and self.policy is not None:
+        k_moved = abs(range_factor - self.policy_range_factor) > VISIBILITY_HYSTERESIS
+        if course is None and not k_moved and self.policy is not None:
             return
         assert self.course.course is not None
-        cause = (
-            "whale perceived: follow policy"
-            if self.policy is None
-            else f"whale course estimate changed to {self.course.course.describe()}"
-        )
-        self.policy, record = self.adapter.whale_policy(self.course.course, cause, step)
+        k = range_factor if (k_moved or self.policy is None) else self.policy_range_factor
+        if self.policy is None:
+            cause = "whale perceived: follow policy"
+        elif course is not None:
+            cause = f"whale course estimate changed to {self.course.course.describe()}"
+        else:
+            cause = ""
+        if k_moved:
+            cause = (cause + "; " if cause else "") + self._visibility_cause(k)
+        self.policy, record = self.adapter.whale_policy(self.course.course, cause, step, k)
+        self.policy_range_factor = k
         self.record(record)  # type: ignore[operator]
+
+    def _visibility_cause(self, k: float) -> str:
+        camera = self.mission.camera
+        r = (camera.range_cells if camera is not None else 0.0) * k
+        m = self.mission.spec.mission
+        assert isinstance(m, WhaleMission)
+        from auvplan.mission.events.visibility_changes import standoff_in_range
+
+        lo, hi = standoff_in_range(m.standoff, r)
+        return (
+            f"visibility changed to {k:.2f}x: camera range {r:.2f} cells, "
+            f"follow policy with stand-off band [{lo}, {hi}]"
+        )
 
     def _follow_action(self, vehicle: VehicleState, whale: Cell) -> int:
         assert self.policy is not None

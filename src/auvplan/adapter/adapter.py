@@ -30,6 +30,7 @@ from auvplan.adapter.pipeline import (
     PipelineModelCache,
     PipelineRewardSpec,
     SensorLevels,
+    move_energy,
 )
 from auvplan.adapter.record import ReplanRecord
 from auvplan.adapter.search import reaches, search_path
@@ -237,7 +238,8 @@ class MissionAdapter:
     ) -> tuple[ReplanResult, bool]:
         """Build (or patch) and solve the model of `region`; the result, and whether a wider
         region should be tried (the policy reached no end, and not for lack of time)."""
-        pm = cache.mdp(model, sensor, phase, vehicle.cell, region.boxes)
+        f = vehicle.speed_factor  # a thruster loss's slower forward moves (pipeline.py)
+        pm = cache.mdp(model, sensor, phase, vehicle.cell, region.boxes, speed_factor=f)
         s0 = pm.encode(phase, vehicle.cell, vehicle.heading)
         if self.widening and not reaches(pm.mdp, s0, pm.done):  # no way in this region
             reason = "no plan reaches the pipeline's end from here with the world model as known"
@@ -434,12 +436,15 @@ class MissionAdapter:
     def _plan_energy(
         self, model: WorldModel, vehicle: VehicleState, planned: list[PlannedStep]
     ) -> float:
-        """Expected energy of the plan's steps (believed currents included) plus surfacing."""
+        """Expected energy of the plan's steps (believed currents included, a forward
+        move at the vehicle's speed factor: pipeline.py's E_f) plus surfacing."""
         cells = [vehicle.cell] + [p.cell for p in planned[:-1]]
         heads = [vehicle.heading] + [p.heading for p in planned[:-1]]
         cur_dir, cur_str = model.currents_at(np.array(cells))
         actions = np.array([p.action for p in planned])
-        e = self.mission.energy.step_energy(actions, np.array(heads), cur_dir, cur_str)
+        e = move_energy(
+            self.mission.energy, actions, np.array(heads), cur_dir, cur_str, vehicle.speed_factor
+        )
         end_depth = planned[-1].cell[2] if planned else vehicle.cell[2]
         return float(e.sum()) + self.mission.energy.surface_energy(end_depth)
 
@@ -486,7 +491,7 @@ class MissionAdapter:
 
     # ------------------------------------------------------------------ whale
     def whale_policy(
-        self, course: Course, cause: str, step: int
+        self, course: Course, cause: str, step: int, range_factor: float = 1.0
     ) -> tuple[WhalePolicy, ReplanRecord]:
         """The following policy for a planned whale course (world/whale_course.py), within
         adapter.time_budget_s (a budget that runs out leaves the greedy policy of the values
@@ -497,9 +502,15 @@ class MissionAdapter:
         course being a quarter turn of north) while the budget lasts; later calls reuse it,
         and solve a course outside it (a whale climbing or diving) warm-started from the
         nearest speed solved. Its model is bounded by the mission's window (at most 25^3
-        offsets x 4 headings), so it needs no memory check."""
+        offsets x 4 headings), so it needs no memory check.
+
+        `range_factor` is the visibility the vehicle measures (camera_range_factor): the
+        policy is planned with the camera's range times it and the stand-off band that
+        range still covers (adapter/whale.py); the library is per view, so the first call
+        at a new view solves its library too, while the budget lasts."""
         t0 = time.perf_counter()
         bank = self._whale_bank()
+        bank.set_visibility(range_factor)
         first = not bank.has_solved()
         sol, policy = self._whale_solve(bank, course.direction, course.speed, t0)
         if first:

@@ -2,8 +2,9 @@
 planners (``adapter.algorithm: lrtdp | lao_star``; auvplan.mdp.goal_directed).
 
 The MDP maximises discounted reward, so admissible means an upper bound: h(s) >= V*(s) for
-every state, h = 0 at `done`. The bound ignores currents (they only add energy, k >= 0)
-and obstacles, and counts distances on the map.
+every state, h = 0 at `done`. The bound ignores currents (they only add energy, k >= 0),
+a thruster loss's slower forward moves (E_f >= E, adapter/pipeline.py) and obstacles, and
+counts distances on the map.
 
 **Steps.** A step moves the vehicle at most one cell along one axis, and a believed current
 pushes it at most one more: with m = 2 when the model has currents (K = 2), else m = 1, a

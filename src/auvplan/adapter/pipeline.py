@@ -43,7 +43,24 @@ progress the step made along the pipeline (-1, 0 or +1 cell):
                r = lost                       otherwise (the camera cannot see it: -2)
                    - top * max(-du, 0)        (going back along the pipeline)
                    + completion * [p' = done]
-    always:    - energy_per_wh * E(a, current at s)
+    always:    - energy_per_wh * E_f(a, current at s)
+
+E_f is the energy model's step energy E(a, c) (auvplan.vehicle.EnergyModel) at the speed
+factor f of the vehicle's thrusters (``VehicleState.speed_factor``, set by a
+``thruster_fails`` event: f = min(1, surge_ms(h) / v_cruise)). In continuous mode a forward
+move flies the cell at f times the cruise speed, so it lasts Δt / f (sim/continuous.py):
+the hotel load runs that much longer, while the thrusters still do the work of one cell.
+The planner charges exactly that (:func:`move_energy`):
+
+    E_f(forward, c) = E(forward, c) + P_hotel * Δt * (1/f - 1) / 3600      (Wh)
+                    = P_hotel * Δt/f + (P_thrust(forward) + P_current(c)) * Δt
+    E_f(a, c)       = E(a, c)                        for every other action
+
+(backward, turns, up, down and hover fly at their own speeds: the simulator slows only the
+forward manoeuvre). The slower move's cost is all in its energy: the success
+probabilities stay as they are (a slow forward move still reaches its cell), so nothing is
+counted twice. At f = 1 E_f is E, bit for bit. The model cache keys on f, so a model built
+for the whole thrusters is rebuilt, not patched, after a loss.
 
 level() is the sensor's table by the drift d(s') from the leg (camera: +1 on it, +0.5 and
 +0.25 at one and two cells, thesis values), top = level(0). So a step that advances one cell
@@ -67,7 +84,15 @@ from numpy.typing import NDArray
 from auvplan.adapter._build_kernel import box_neighbours, write_rows
 from auvplan.mdp import TabularMDP
 from auvplan.vehicle import EnergyModel
-from auvplan.world.grid import ACTION_NAMES, N_ACTIONS, N_HEADINGS, Cell, Grid, action_effect
+from auvplan.world.grid import (
+    ACTION_NAMES,
+    N_ACTIONS,
+    N_HEADINGS,
+    Cell,
+    Grid,
+    SimpleAction,
+    action_effect,
+)
 from auvplan.world.model import WorldModel
 from auvplan.world.objects import Pipeline
 from auvplan.world.occupancy import Occupancy
@@ -281,6 +306,36 @@ def _free_near(cell: Cell, radius: int, blocked: Occupancy | None) -> Cell:
     return _cell(free[int(np.argmin(dist))])
 
 
+def move_energy(
+    energy: EnergyModel,
+    action: NDArray[np.integer[Any]] | int,
+    heading: NDArray[np.integer[Any]] | int,
+    current_dir: NDArray[np.integer[Any]] | None = None,
+    current_strength: NDArray[np.floating[Any]] | float = 0.0,
+    speed_factor: float = 1.0,
+) -> NDArray[np.float64]:
+    """E_f(a, c) of the module docstring (Wh): the step energy, a forward move's hotel load
+    taken over its longer duration Δt / f. f >= 1 (or an invalid f <= 0) gives the energy
+    model's own step energy unchanged."""
+    e = energy.step_energy(action, heading, current_dir, current_strength)
+    if not 0.0 < speed_factor < 1.0:
+        return e
+    return np.asarray(
+        e
+        + np.where(
+            np.asarray(action) == SimpleAction.FORWARD, slow_extra_wh(energy, speed_factor), 0.0
+        )
+    )
+
+
+def slow_extra_wh(energy: EnergyModel, speed_factor: float) -> float:
+    """The extra energy of one forward move at speed factor f: P_hotel * Δt * (1/f - 1)
+    / 3600 Wh (0 at f >= 1)."""
+    if not 0.0 < speed_factor < 1.0:
+        return 0.0
+    return energy.hotel_power_w * energy.step_seconds * (1.0 / speed_factor - 1.0) / 3600.0
+
+
 def build_pipeline_mdp(
     grid: Grid,
     model: WorldModel,
@@ -291,12 +346,13 @@ def build_pipeline_mdp(
     first_phase: int = 0,
     vehicle: Cell | None = None,
     margin: int | None = None,
+    speed_factor: float = 1.0,
 ) -> PipelineMDP:
     """Assemble the successor arrays for phases first_phase .. n_legs (see module doc)."""
     if model.pipeline is None:
         raise ValueError("the world model has no pipeline")
     cache = PipelineModelCache(grid, model.pipeline, rewards, energy, gamma, margin)
-    return cache.mdp(model, sensor, first_phase, vehicle)
+    return cache.mdp(model, sensor, first_phase, vehicle, speed_factor=speed_factor)
 
 
 UNIT_MOVES = np.array(
@@ -399,6 +455,7 @@ def _write_rows(
     rewards: PipelineRewardSpec,
     energy: EnergyModel,
     mdp_arrays: tuple[NDArray[np.integer[Any]], NDArray[np.float64], NDArray[np.float64]],
+    speed_factor: float = 1.0,
 ) -> None:
     """Write the rows of the box cells `rows` (all headings and actions) into the MDP's
     arrays, given every box cell's believed current (push: UNIT_MOVES index, strength).
@@ -406,9 +463,13 @@ def _write_rows(
     piece that ends on a waypoint)."""
     next_state, prob, reward = mdp_arrays
     # E(a, h, current) = e0[h, a] + strength * ek[push, h, a], from the energy model itself
-    e0 = np.ascontiguousarray(np.broadcast_to(energy.step_energy(_A, _H), _MOVE_ID.shape))
+    e_still = np.broadcast_to(energy.step_energy(_A, _H), _MOVE_ID.shape)
     ek = np.stack(
-        [energy.step_energy(_A, _H, UNIT_MOVES[d], 1.0) - e0 for d in range(len(UNIT_MOVES))]
+        [energy.step_energy(_A, _H, UNIT_MOVES[d], 1.0) - e_still for d in range(len(UNIT_MOVES))]
+    )
+    # E_f: a slowed forward move's longer hotel load (module docstring); e0 = E at f = 1
+    e0 = np.ascontiguousarray(
+        np.broadcast_to(move_energy(energy, _A, _H, None, 0.0, speed_factor), _MOVE_ID.shape)
     )
     tracking = t.along is not None and t.level is not None
     entrance = rewards.entrance if t.box.goal is None else 0.0
@@ -507,24 +568,32 @@ class PipelineModelCache:
         first_phase: int,
         vehicle: Cell | None,
         boxes: list[PhaseBox] | None = None,
+        speed_factor: float = 1.0,
     ) -> PipelineMDP:
-        """The MDP on `boxes` (default: :meth:`boxes`), patched or built."""
+        """The MDP on `boxes` (default: :meth:`boxes`), patched or built, its energy that of
+        speed factor `speed_factor` (module docstring; part of the key)."""
         if boxes is None:
             boxes = self.boxes(sensor, first_phase, vehicle)
         K = 2 if model.has_currents() else 1
-        key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal) for b in boxes), K)
+        f = min(1.0, float(speed_factor))
+        key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal) for b in boxes), K, f)
         facts = _BoxFacts.of(model, boxes)
         entry = self._entry
         if entry is None or key != self.key or _unblocked(entry.facts, facts):
-            self._entry = self._build(boxes, facts, K, sensor)
+            self._entry = self._build(boxes, facts, K, sensor, f)
             self.key = key
         else:
-            self._patch(entry, facts, sensor)
+            self._patch(entry, facts, sensor, f)
         assert self._entry is not None
         return self._entry.pmdp
 
     def _build(
-        self, boxes: list[PhaseBox], facts: list[_BoxFacts], K: int, sensor: SensorLevels
+        self,
+        boxes: list[PhaseBox],
+        facts: list[_BoxFacts],
+        K: int,
+        sensor: SensorLevels,
+        speed_factor: float = 1.0,
     ) -> _Entry:
         tables = [
             _box_tables(i, boxes, self.pipeline, f.blocked, sensor) for i, f in enumerate(facts)
@@ -536,7 +605,17 @@ class PipelineModelCache:
         arrays = (next_state, prob, reward)
         for t, f in zip(tables, facts, strict=True):
             rows = np.arange(len(t.cells))
-            _write_rows(t, rows, f.push, f.strength, sensor, self.rewards, self.energy, arrays)
+            _write_rows(
+                t,
+                rows,
+                f.push,
+                f.strength,
+                sensor,
+                self.rewards,
+                self.energy,
+                arrays,
+                speed_factor,
+            )
         next_state[-1], prob[-1], reward[-1] = S - 1, 0.0, 0.0
         prob[-1, :, 0] = 1.0
         terminal = np.zeros(S, dtype=bool)
@@ -545,7 +624,13 @@ class PipelineModelCache:
         self.rows_rebuilt = S - 1
         return _Entry(PipelineMDP(mdp, boxes, self.pipeline, sensor), tables, facts)
 
-    def _patch(self, entry: _Entry, facts: list[_BoxFacts], sensor: SensorLevels) -> None:
+    def _patch(
+        self,
+        entry: _Entry,
+        facts: list[_BoxFacts],
+        sensor: SensorLevels,
+        speed_factor: float = 1.0,
+    ) -> None:
         """Rewrite the rows of the cells whose believed current changed or that lie within
         two cells of a newly blocked one (a row reads its cell's neighbours and their
         neighbours), box by box."""
@@ -562,7 +647,17 @@ class PipelineModelCache:
             rows = np.flatnonzero(changed)
             if len(rows) == 0:
                 continue
-            _write_rows(t, rows, new.push, new.strength, sensor, self.rewards, self.energy, arrays)
+            _write_rows(
+                t,
+                rows,
+                new.push,
+                new.strength,
+                sensor,
+                self.rewards,
+                self.energy,
+                arrays,
+                speed_factor,
+            )
             self.rows_rebuilt += len(rows) * N_HEADINGS
         entry.facts = facts
 

@@ -13,6 +13,19 @@ Rewards by the Chebyshev distance d = |r'|_inf, with [lo, hi] the stand-off band
     camera's view from the new heading, else out_of_view;  d > hi: far * (d - hi);
     always: - energy_per_wh * E(a).
 
+Turbid water (``visibility_changes``) shrinks the camera's range to k * range, k the
+factor the vehicle measures (``VehicleState.camera_range_factor``). The follow policy is
+then planned with the camera it has: range k * range in the view test, and the band
+
+    [lo', hi'] = standoff_in_range([lo, hi], k * range):  hi' = min(hi, floor(k * range)),
+                                                           lo' = min(lo, hi'), hi' >= 1
+
+(mission/events/visibility_changes.py), so the planner holds the whale where the camera
+still sees it instead of at a stand-off it cannot see from. :class:`WhalePolicies` keys
+every structure and policy by that view (range, band) as well as by course; the whale
+follower (auvplan.following) asks for a new policy when k moves by more than
+VISIBILITY_HYSTERESIS from the k of its policy.
+
 The model is stationary in the whale's frame, so one solve serves the whole track until the
 whale's estimated velocity changes. The absolute constraints (stay inside the mission
 area) are enforced by the executive's capability check, which vetoes a move leaving it.
@@ -20,12 +33,13 @@ area) are enforced by the executive's capability check, which vetoes a move leav
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auvplan.mdp import TabularMDP
+from auvplan.mission.events.visibility_changes import standoff_in_range
 from auvplan.mission.schema import WhaleMission
 from auvplan.vehicle import EnergyModel
 from auvplan.world.grid import (
@@ -229,6 +243,8 @@ class WhalePolicy:
     direction: Cell
     speed: float
     quarter_turns: int
+    range_cells: float = 0.0  # the camera range it was planned with (cells)
+    band: tuple[int, int] = (0, 0)  # the stand-off band it was planned with
 
     def state(self, rel: Cell, heading: int) -> int:
         """The canonical MDP's state of offset `rel` = vehicle - whale, facing `heading`."""
@@ -246,10 +262,17 @@ class _Solved:
     values: NDArray[np.float64] | None
 
 
+VISIBILITY_HYSTERESIS = 0.05  # replan the follow policy when k moves by more than this
+
+View = tuple[float, tuple[int, int]]  # (camera range in cells, stand-off band)
+
+
 class WhalePolicies:
     """Follow policies by course for one mission: the speed-free structure once per
     canonical direction, each (canonical direction, speed) solved once, warm-started from
-    the values of the nearest speed solved for that direction."""
+    the values of the nearest speed solved for that direction. Everything is also keyed by
+    the view (camera range, stand-off band) of the visibility factor set last
+    (:meth:`set_visibility`; 1: the mission's camera and band)."""
 
     def __init__(
         self,
@@ -261,11 +284,29 @@ class WhalePolicies:
     ) -> None:
         self.window, self.camera, self.rewards = window, camera, rewards
         self.energy, self.gamma = energy, gamma
-        self._structures: dict[Cell, WhaleStructure] = {}
-        self._solved: dict[tuple[Cell, float], _Solved] = {}
+        self._clear = (camera, rewards)
+        self.range_factor = 1.0
+        self.view: View = (camera.range_cells, rewards.band)
+        self._structures: dict[tuple[Cell, View], WhaleStructure] = {}
+        self._solved: dict[tuple[Cell, float, View], _Solved] = {}
+
+    def set_visibility(self, range_factor: float) -> View:
+        """Plan from now on with the camera's range times `range_factor` and the band it
+        still covers (module docstring); the view (range, band)."""
+        camera, rewards = self._clear
+        self.range_factor = float(range_factor)
+        if range_factor == 1.0:
+            self.camera, self.rewards = camera, rewards
+        else:
+            r = camera.range_cells * float(range_factor)
+            self.camera = replace(camera, range_cells=r)
+            self.rewards = replace(rewards, band=standoff_in_range(rewards.band, r))
+        self.view = (self.camera.range_cells, self.rewards.band)
+        return self.view
 
     def has_solved(self) -> bool:
-        return bool(self._solved)
+        """Is any course solved for the current view?"""
+        return any(v == self.view for _, _, v in self._solved)
 
     @staticmethod
     def library(speed_step: float) -> list[tuple[Cell, float]]:
@@ -275,25 +316,26 @@ class WhalePolicies:
         return [((0, 0, 0), 0.0)] + [(NORTH, k * speed_step) for k in range(1, levels + 1)]
 
     def known(self, direction: Cell, speed: float) -> bool:
-        return (canonical_course(direction)[0], speed) in self._solved
+        return (canonical_course(direction)[0], speed, self.view) in self._solved
 
     def model(self, direction: Cell, speed: float) -> WhaleMDP:
         """The canonical MDP of a course, to solve."""
         canon, _ = canonical_course(direction)
-        st = self._structures.get(canon)
+        st = self._structures.get((canon, self.view))
         if st is None:
             st = whale_structure(self.window, canon, self.camera, self.rewards, self.energy)
-            self._structures[canon] = st
+            self._structures[(canon, self.view)] = st
         return st.mdp(speed, self.gamma)
 
     def warm_start(self, direction: Cell, speed: float) -> NDArray[np.float64] | None:
         """Starting values for a new solve: those of the nearest speed solved for this
         canonical direction, else those of a still whale (the same in every direction)."""
         canon, _ = canonical_course(direction)
-        near = [(abs(s - speed), s) for c, s in self._solved if c == canon]
+        view = self.view
+        near = [(abs(s - speed), s) for c, s, v in self._solved if c == canon and v == view]
         if near:
-            return self._solved[(canon, min(near)[1])].values
-        still = [v for (c, _), v in self._solved.items() if not any(c)]
+            return self._solved[(canon, min(near)[1], view)].values
+        still = [x for (c, _, v), x in self._solved.items() if not any(c) and v == view]
         return still[0].values if still else None
 
     def solved(
@@ -307,12 +349,12 @@ class WhalePolicies:
         """The policy of a course just solved on `wmdp` (its canonical MDP); kept for reuse
         when `final` (a solve cut short by the time budget is not)."""
         if final:
-            self._solved[(wmdp.direction, wmdp.speed)] = _Solved(wmdp, policy, values)
+            self._solved[(wmdp.direction, wmdp.speed, self.view)] = _Solved(wmdp, policy, values)
         k = canonical_course(direction)[1]
-        return WhalePolicy(wmdp, policy, values, direction, wmdp.speed, k)
+        return WhalePolicy(wmdp, policy, values, direction, wmdp.speed, k, *self.view)
 
     def policy(self, direction: Cell, speed: float) -> WhalePolicy:
         """The solved policy of a course (it must be known)."""
         canon, k = canonical_course(direction)
-        s = self._solved[(canon, speed)]
-        return WhalePolicy(s.wmdp, s.policy, s.values, direction, speed, k)
+        s = self._solved[(canon, speed, self.view)]
+        return WhalePolicy(s.wmdp, s.policy, s.values, direction, speed, k, *self.view)

@@ -255,12 +255,17 @@ def check_params(cls: type[Primitive], values: dict[str, Any]) -> None:
 
 def energy_need(steps: list[PlannedStep], vehicle: VehicleState, mission: Mission) -> float:
     """Energy of `steps` from the vehicle's heading in still water, plus the way up from
-    their last depth and the mission's reserve (Wh)."""
+    their last depth and the mission's reserve (Wh). A forward step costs what the adapter
+    plans it with at the vehicle's speed factor f (adapter/pipeline.py's E_f: its hotel
+    load over Δt / f after a thruster loss)."""
+    from auvplan.adapter.pipeline import move_energy
+
     need = mission.reserve_wh
     if steps:
         heads = [vehicle.heading] + [s.heading for s in steps[:-1]]
         actions = np.array([s.action for s in steps])
-        need += float(mission.energy.step_energy(actions, np.array(heads)).sum())
+        f = vehicle.speed_factor
+        need += float(move_energy(mission.energy, actions, np.array(heads), speed_factor=f).sum())
     end_depth = steps[-1].cell[2] if steps else vehicle.cell[2]
     return need + mission.energy.surface_energy(end_depth)
 
