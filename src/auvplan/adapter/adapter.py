@@ -506,8 +506,10 @@ class MissionAdapter:
 
         `range_factor` is the visibility the vehicle measures (camera_range_factor): the
         policy is planned with the camera's range times it and the stand-off band that
-        range still covers (adapter/whale.py); the library is per view, so the first call
-        at a new view solves its library too, while the budget lasts."""
+        range still covers (adapter/whale.py). Policies are kept per view; the library is
+        solved at the first view only, a later view solves the courses asked for (warm-
+        started from the same course at the view before), so a visibility ramp that
+        re-plans every few steps costs one solve a replan."""
         t0 = time.perf_counter()
         bank = self._whale_bank()
         bank.set_visibility(range_factor)

@@ -305,8 +305,9 @@ class WhalePolicies:
         return self.view
 
     def has_solved(self) -> bool:
-        """Is any course solved for the current view?"""
-        return any(v == self.view for _, _, v in self._solved)
+        """Is any course solved, for any view? (The library is solved once, at the first
+        view; a later view solves the courses asked for only.)"""
+        return bool(self._solved)
 
     @staticmethod
     def library(speed_step: float) -> list[tuple[Cell, float]]:
@@ -329,14 +330,18 @@ class WhalePolicies:
 
     def warm_start(self, direction: Cell, speed: float) -> NDArray[np.float64] | None:
         """Starting values for a new solve: those of the nearest speed solved for this
-        canonical direction, else those of a still whale (the same in every direction)."""
+        canonical direction, else those of a still whale (the same in every direction),
+        both at the current view; else those of the same course at another view."""
         canon, _ = canonical_course(direction)
         view = self.view
         near = [(abs(s - speed), s) for c, s, v in self._solved if c == canon and v == view]
         if near:
             return self._solved[(canon, min(near)[1], view)].values
         still = [x for (c, _, v), x in self._solved.items() if not any(c) and v == view]
-        return still[0].values if still else None
+        if still:
+            return still[0].values
+        other = [x for (c, s, _), x in self._solved.items() if c == canon and s == speed]
+        return other[0].values if other else None  # the same course at another view
 
     def solved(
         self,
