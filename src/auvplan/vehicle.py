@@ -93,8 +93,8 @@ class VehicleState:
     all whole); a ``thruster_fails`` event sets it (mission/events/thruster_fails.py)."""
     speed_factor: float = 1.0
     """How much of the cruise speed the thrusters left still give, in [0, 1]: a forward
-    move takes Δt / speed_factor (continuous mode); the planner's cost of a move scales
-    by 1 / speed_factor."""
+    move takes Δt / speed_factor (continuous mode), and the planner charges its hotel
+    load over that longer time (adapter/pipeline.py ``move_energy``)."""
     camera_range_factor: float = 1.0
     """The water's visibility as the camera measures it: its range is this times the
     nominal one (``visibility_changes``)."""

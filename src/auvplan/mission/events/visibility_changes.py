@@ -20,7 +20,7 @@ The effect
   cells the camera counts as working again (unless it failed outright: ``camera_fails``),
   for the next plan. Whale tracking keeps the camera: the whale is seen only within the
   shrunken range, and the stand-off band the camera's range still covers is
-  :func:`standoff_in_range` (the adapter's whale model reads the mission's band today).
+  :func:`standoff_in_range`, which the adapter's whale model plans with (adapter/whale.py).
 """
 
 from __future__ import annotations
