@@ -132,6 +132,19 @@ def _whale_with(events: list[dict[str, object]]) -> Mission:
     return Mission(parse_mission(data, "whale-turbid"), "whale-turbid")
 
 
+def test_a_thruster_loss_replans_the_rest_at_the_reduced_speed() -> None:
+    """The plan in force was made for the whole thrust: the step after the loss (at step
+    40) replans once, naming the vehicle's new speed factor (the models it then builds
+    charge the slowed moves: the tests above)."""
+    log = run_mission(load_mission("pipeline-thruster-fails"), dynamics="continuous")
+    assert log.outcome == "completed", log.reason
+    (event,) = [e for e in log.events if e.kind == "thruster_fails"]
+    f = event.data["speed_factor"]
+    slowed = [r for r in log.replans if "replan with the reduced speed" in r.cause]
+    assert [r.step for r in slowed] == [event.step + 1]
+    assert f"{f:.0%} of the cruise speed" in slowed[0].cause
+
+
 def test_the_whale_policy_is_planned_with_the_shrunken_camera_and_band() -> None:
     mission = load_mission("whale-p100")
     m = mission.spec.mission

@@ -150,6 +150,7 @@ class Executive:
         self.task: Task = make_task(mission, adapter, self._record)
         self._started = False
         self._failures = 0
+        self._plan_speed = 1.0  # the speed factor the plan was made for
 
     # ------------------------------------------------------------------ plans
     def set_plan(self, plan: Plan, vehicle: VehicleState) -> None:
@@ -159,6 +160,7 @@ class Executive:
         self.plan = Plan(prims, plan.source)
         self.index = 0
         self._started = False
+        self._plan_speed = vehicle.speed_factor
 
     def initial_plan(self, vehicle: VehicleState, model: WorldModel, step: int) -> None:
         """The operator's plan, else the task's (`plan: auto`)."""
@@ -332,6 +334,16 @@ class Executive:
                 self.pending = Failure(
                     f"capability check failed for {prim.describe()}: {vehicle.failed_text(missing)}"
                 )
+            elif exp is not None and self.replan_enabled and self._speed_changed(vehicle):
+                self.pending = Failure(
+                    f"the thrusters left give {vehicle.speed_factor:.0%} of the cruise speed: "
+                    "replan with the reduced speed"
+                )
+
+    def _speed_changed(self, vehicle: VehicleState) -> bool:
+        """A planned step runs on a plan made for another speed factor (a thruster lost or
+        regained thrust): its energies and durations no longer hold."""
+        return abs(vehicle.speed_factor - self._plan_speed) > 1e-9
 
     @staticmethod
     def _deviation_cause(
