@@ -445,7 +445,12 @@ def test_the_metric_scene_of_a_continuous_run(continuous_log: RunLog) -> None:
     assert scene.step_s == pytest.approx(10.0)
     (cur,) = scene.currents
     assert cur.strength is not None
-    assert cur.speed_mps == pytest.approx(cur.strength * 5.0 / 10.0)
+    assert cur.speed_mps == pytest.approx(1.2)  # pipeline-current's speed_mps: the flow met
+    assert log.scene is not None
+    plain = [{k: v for k, v in c.items() if k != "speed_mps"} for c in log.scene.currents]
+    no_speed = replace(log, scene=replace(log.scene, currents=plain))
+    (drift,) = build_scene(no_speed, 5.0).currents  # no speed given: the strength's drift
+    assert drift.speed_mps == pytest.approx(cur.strength * 5.0 / 10.0)
     assert scene.camera is not None and scene.camera.range_m == pytest.approx(30.0)
     # the replans where the sampled vehicle was when the adapter was called
     assert len(scene.replans) == len(log.replans) > 0

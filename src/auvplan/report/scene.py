@@ -126,8 +126,9 @@ class Box:
 class Current:
     """A sea current: its box, its flow's direction (a unit vector as logged, z down), its
     strength (None: the log did not say), the step it appeared (None: from the start) and,
-    in a metric scene of a run whose step length is known, its speed in m/s (the grid's
-    mean drift, strength · cell size / step length: ocean.strength_to_speed's rule)."""
+    in the metric scene of a continuous run, its speed in m/s: the mission file's
+    `speed_mps` where it gives one (the flow the vehicle met), else the grid's mean drift,
+    strength · cell size / step length (ocean.strength_to_speed's rule)."""
 
     name: str
     box: Box
@@ -431,12 +432,17 @@ def _continuous(metric: Scene, log: RunLog, cell_size_m: float) -> Scene:
         pose = path.pose_at(step * (step_s or 0.0))
         return otherwise if pose is None else pose[0]
 
-    currents = tuple(
-        c
-        if c.strength is None or step_s is None
-        else replace(c, speed_mps=c.strength * cell_size_m / step_s)
-        for c in metric.currents
-    )
+    given = [cur.get("speed_mps") for cur in (log.scene.currents if log.scene else [])]
+
+    def speed(i: int, c: Current) -> Current:
+        v = given[i] if i < len(given) else None
+        if v is not None:
+            return replace(c, speed_mps=float(v))  # the flow the vehicle met
+        if c.strength is None or step_s is None:
+            return c
+        return replace(c, speed_mps=c.strength * cell_size_m / step_s)
+
+    currents = tuple(speed(i, c) for i, c in enumerate(metric.currents))
     camera = None
     if log.camera is not None:
         lost = [

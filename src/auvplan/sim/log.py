@@ -62,8 +62,9 @@ class EventRecord:
 class SceneInfo:
     """The geometry of the run: grid size, start pose, pipeline, regions.
 
-    `currents` are dicts {lo, hi, direction (unit vector), strength, name, step}, with
-    `step` None for a current there from the start and the step it appeared otherwise;
+    `currents` are dicts {lo, hi, direction (unit vector), strength, name, step}, and
+    `speed_mps` where the mission file gives the flow's speed, with `step` None for a
+    current there from the start and the step it appeared otherwise;
     `obstacle_boxes` are {lo, hi, step, except}, the cells of the inclusive box lo..hi
     blocked from `step` on (None: charted), but for the cells in `except` (where the
     vehicle stood when it appeared). `obstacles` lists the blocked cells for figures.

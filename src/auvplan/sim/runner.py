@@ -250,7 +250,10 @@ class Simulation:
         """The scene at the start: charted obstacles and the currents there from the start."""
         m = self.mission
         spec = m.spec
-        currents = [{**current_fields(current_from_spec(c)), "step": None} for c in spec.currents]
+        currents = [
+            {**current_fields(current_from_spec(c), c.speed_mps), "step": None}
+            for c in spec.currents
+        ]
         boxes = [
             {"lo": list(b.lo), "hi": list(b.hi), "except": [], "step": None}
             for b in spec.world.obstacles

@@ -23,7 +23,7 @@ class CurrentAppears(EventSpec):
 
     def apply(self, world: EventWorld) -> EventEffect:
         """The truth's current, and (continuous) a flow of the ocean: {current: {lo, hi,
-        direction, strength, name}}."""
+        direction, strength, name, speed_mps if given}}."""
         from auvplan.mission.mission import current_from_spec
 
         cur = current_from_spec(self.current)
@@ -33,15 +33,19 @@ class CurrentAppears(EventSpec):
             f"{cur.name} {list(cur.lo)}..{list(cur.hi)} towards {self.current.direction}, "
             f"strength {cur.strength}"
         )
-        return EventEffect(detail, {"current": current_fields(cur)})
+        return EventEffect(detail, {"current": current_fields(cur, self.current.speed_mps)})
 
 
-def current_fields(cur: Current) -> dict[str, Any]:
-    """A current as plain data: {lo, hi, direction, strength, name}."""
-    return {
+def current_fields(cur: Current, speed_mps: float | None = None) -> dict[str, Any]:
+    """A current as plain data: {lo, hi, direction, strength, name}, and its `speed_mps`
+    when the mission file gives one (the continuous flow's speed)."""
+    fields: dict[str, Any] = {
         "lo": list(cur.lo),
         "hi": list(cur.hi),
         "direction": list(cur.direction),
         "strength": cur.strength,
         "name": cur.name,
     }
+    if speed_mps is not None:
+        fields["speed_mps"] = speed_mps
+    return fields
