@@ -666,11 +666,20 @@ def test_metric_poses_path_and_markers_in_rviz_frames(
     _, st = status.wait_for(lambda d: d["cell"] == [5, 5, 10], node=node)
     assert st["heading"] == "N" and tuple(st["position_m"]) == to_m((5, 5, 10), s)
 
-    # an obstacle on the plan and a current felt: both in ~markers, and a new ~path
+    # an obstacle on the plan and a current felt, in metres of the frame: both in
+    # ~markers, and a new ~path
     perception = _publisher(rospy_client, node.topic("perception"))
     blocked = [[19, 11, 26], [19, 12, 26]]
-    perception.publish(_fault(json.dumps({"type": "obstacle", "cells": blocked})))
-    drift = {"type": "drift", "origin": [5, 5, 10], "cell": [5, 6, 10], "direction": [0, 1, 0]}
+    points = [[v + 1.0 for v in to_m(c, s)] for c in blocked]  # 1 m off the centres
+    perception.publish(_fault(json.dumps({"type": "obstacle", "points": points})))
+    north = [0.0, 0.0, 0.0]
+    north[north_axis] = 0.5  # 0.5 m/s north: a full push of a 5 m cell in a 10 s step
+    drift = {
+        "type": "drift",
+        "origin": list(to_m((5, 5, 10), s)),
+        "position": list(to_m((5, 6, 10), s)),
+        "current_mps": north,
+    }
     perception.publish(_fault(json.dumps(drift)))
     _, shown = markers.wait_for(
         lambda d: any(m["ns"] == "currents" for m in d["markers"]), node=node

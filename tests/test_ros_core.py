@@ -5,6 +5,7 @@ The same over a real roscore is tests/test_ros.py."""
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -33,6 +34,8 @@ from auvplan.ros.messages import (
     PlanMessage,
     StatusMessage,
     WhalePerception,
+    parse_perception,
+    perception_to_json,
     pose_to_state,
 )
 from auvplan.ros.node import NodeConfig
@@ -321,3 +324,119 @@ def test_a_task_without_replans_keeps_its_plan() -> None:
     lost = core.replan("camera failed")
     assert lost is not None and not lost.feasible
     assert lost.reason.startswith("capability check failed for waitForTarget")
+
+
+# ---------------------------------------------------------------------- perceptions in metres
+# (frame, a local point's coordinates in that frame): the conventions written out here
+TO_FRAME = {
+    "map": lambda x, y, z: [x, y, -z],  # ENU: z up
+    "map_ned": lambda x, y, z: [y, x, z],  # NED: x north, y east, z down
+}
+
+
+@pytest.mark.parametrize("frame_id", sorted(TO_FRAME))
+def test_metric_obstacle_points_are_the_cells_that_contain_them(frame_id: str) -> None:
+    frame = _frame(frame_id)
+    to = TO_FRAME[frame_id]
+    # 2.4 m off a 5 m cell's centre is still inside it; 2.6 m is in the next cell
+    points = [to(19 * S + 2.4, 11 * S, 26 * S - 2.4), to(19 * S, 12 * S + 2.6, 26 * S)]
+    msg = json.dumps({"type": "obstacle", "points": points})
+    p = parse_perception(msg, frame=frame)
+    assert p == ObstaclePerception(((19, 11, 26), (19, 13, 26)))
+
+
+@pytest.mark.parametrize(
+    ("frame_id", "current", "direction", "strength"),
+    [
+        ("map", [-1.2, 0.0, 0.0], (-1, 0, 0), 1.0),  # 1.2 m/s west: a full push a step
+        ("map", [0.0, 0.3, 0.0], (0, 1, 0), 0.6),  # 0.3 m/s · 10 s / 5 m north
+        ("map", [0.0, 0.0, 0.25], (0, 0, -1), 0.5),  # up in ENU is toward the surface
+        ("map_ned", [0.3, 0.0, 0.0], (0, 1, 0), 0.6),  # NED x is north
+        ("map_ned", [0.0, -0.4, 0.0], (-1, 0, 0), 0.8),  # NED -y is west
+        ("map", [0.05, 0.0, 0.0], None, 0.0),  # 0.1 of a push: below FELT_STRENGTH, still
+    ],
+)
+def test_metric_drift_current_is_the_push_felt(
+    frame_id: str, current: list[float], direction: Any, strength: float
+) -> None:
+    frame = _frame(frame_id)
+    to = TO_FRAME[frame_id]
+    msg = {
+        "type": "drift",
+        "origin": to(10 * S, 5 * S, 27 * S),
+        "position": to(9 * S + 1.0, 5 * S, 27 * S),
+        "current_mps": current,
+    }
+    p = parse_perception(json.dumps(msg), frame=frame, step_seconds=10.0)
+    assert isinstance(p, DriftPerception)
+    assert (p.origin, p.cell, p.direction) == ((10, 5, 27), (9, 5, 27), direction)
+    assert p.strength == pytest.approx(strength, abs=1e-12)
+
+
+@given(
+    cell=st.tuples(*[st.integers(0, 29)] * 3),
+    step=st.sampled_from([(1, 0, 0), (0, -1, 0), (0, 0, 1), (0, 0, 0)]),
+    direction=st.sampled_from([None, (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, 0, -1)]),
+    strength=st.floats(0.2, 1.0),
+    frame_id=st.sampled_from(sorted(TO_FRAME)),
+)
+@settings(max_examples=60)
+def test_metric_perceptions_read_back_as_written(
+    cell: Any, step: Any, direction: Any, strength: float, frame_id: str
+) -> None:
+    frame = _frame(frame_id)
+    end = tuple(min(29, max(0, c + d)) for c, d in zip(cell, step, strict=True))
+    drift = DriftPerception(cell, end, direction, strength if direction else 0.0)  # type: ignore[arg-type]
+    for p in (drift, ObstaclePerception((cell, end)), WhalePerception(cell, 7)):
+        text = perception_to_json(p, frame, 10.0)  # type: ignore[arg-type]
+        back = parse_perception(text, frame=frame, step_seconds=10.0)
+        if isinstance(p, DriftPerception):
+            assert isinstance(back, DriftPerception)
+            assert (back.origin, back.cell, back.direction) == (p.origin, p.cell, p.direction)
+            assert back.strength == pytest.approx(p.strength, rel=1e-9)
+        else:
+            assert back == (ObstaclePerception(tuple(dict.fromkeys(p.cells))) if isinstance(
+                p, ObstaclePerception) else p)  # fmt: skip
+
+
+D0 = {"type": "drift", "origin": [0, 0, -5], "position": [0, 0, -5]}
+WRONG = [
+    ({"type": "obstacle", "cells": [[1, 1, 1]]}, "missing field 'points' (the node's frame 'map'"),
+    ({"type": "drift", "origin": [0, 0, 0], "cell": [1, 0, 0]}, "missing field 'position'"),
+    ({"type": "whale", "cell": [1, 1, 1]}, "missing field 'position'"),
+    ({"type": "obstacle", "points": [[0.0, 0.0, 10.0]]}, "[0.0, 0.0, 10.0] m in 'map' is outside"),
+    ({"type": "obstacle", "points": [[0, float("nan"), -5]]}, "points[0] must be 3 finite"),
+    ({"type": "obstacle", "points": [[1, 2]]}, "expected a point [x, y, z] in metres"),
+    ({**D0, "current_mps": [25, 0, 0]}, "faster than 20 m/s"),
+    ({**D0, "current_mps": "fast"}, "'current_mps' must be [vx, vy, vz]"),
+    ({**D0, "position": [20, 0, -5], "current_mps": [0, 0, 0]}, "more than 2 cells from origin"),
+]
+
+
+@pytest.mark.parametrize(("data", "words"), WRONG)
+def test_metric_perceptions_name_what_is_wrong(data: dict[str, Any], words: str) -> None:
+    with pytest.raises(MessageError) as info:
+        parse_perception(json.dumps(data), frame=_frame("map"))
+    assert words in str(info.value)
+
+
+def test_a_metric_drift_updates_the_core_with_its_strength(mission: Mission) -> None:
+    """The node's world model takes a metric drift as the status monitor does a continuous
+    step's: feel_current with the push and the strength felt."""
+    core = _core(mission, "map")
+    core.initial_plan()
+    frame = core.frame
+    msg = {
+        "type": "drift",
+        "origin": frame.position_m((10, 5, 27)),
+        "position": frame.position_m((10, 5, 27)),
+        "current_mps": [-0.3, 0.0, 0.0],
+    }
+    p = parse_perception(json.dumps(msg), frame=frame, step_seconds=mission.energy.step_seconds)
+    cause = core.apply_perception(p)
+    assert cause is not None and cause.startswith("deviation: drift [-1, 0, 0] felt")
+    reference = mission.new_world_model()
+    reference.feel_current((10, 5, 27), (10, 5, 27), (-1, 0, 0), 0.6)
+    (cur,) = core.model.currents
+    (ref,) = reference.currents
+    assert cur.cells == ref.cells and cur.pushes == ref.pushes == {(10, 5, 27): pytest.approx(0.6)}

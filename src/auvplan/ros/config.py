@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from auvplan.errors import AuvplanError
 from auvplan.mission.mission import Mission, load_mission
@@ -191,9 +192,15 @@ class PoseFrame:
     # ------------------------------------------------------------------ outputs
     def position_m(self, cell: Cell) -> list[float]:
         """A cell's centre in the output frame, in metres."""
-        local = self.map.cell_centre(cell)
+        return self.point_m(self.map.cell_centre(cell))
+
+    def point_m(self, local: ArrayLike, digits: int | None = 6) -> list[float]:
+        """A local point or vector (x east, y north, z depth; metres) in the output frame,
+        rounded to `digits` (None: not rounded): local_point's inverse (ENU: (x, y, -z);
+        NED: (y, x, z)). Vectors map the same way, as the frames share their origin."""
         out = to_ned(local) if self.output_convention == "ned" else to_enu(local)
-        return [round(float(v), 6) + 0.0 for v in np.asarray(out)]
+        values = (float(v) for v in np.asarray(out))
+        return [(v if digits is None else round(v, digits)) + 0.0 for v in values]
 
     def yaw_of(self, heading: int) -> float:
         """The yaw a compass heading faces in the output frame (radians)."""

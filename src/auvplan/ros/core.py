@@ -460,7 +460,7 @@ class AdapterCore:
         )
 
     def _drift(self, p: DriftPerception) -> str | None:
-        self.model.feel_current(p.origin, p.cell, p.direction)
+        self.model.feel_current(p.origin, p.cell, p.direction, p.strength)
         moved = p.cell != self.vehicle.cell
         self.vehicle.cell = p.cell
         if moved:

@@ -20,10 +20,15 @@ or not at all):
 - every JSON topic: a string of at most MAX_TEXT_CHARS characters, valid UTF-8 (rospy puts
   U+FFFD where the bytes were not), JSON (nesting bounded by Python's recursion limit, integers
   by its 4300 digits), one object; fields the schema does not name are ignored;
-- ~perception: `type` one of PERCEPTION_TYPES; cells are 3 integers inside the grid; an
-  obstacle has 1..MAX_CELLS cells; a drift's `direction` is a unit axis vector or null and
-  its `cell` is within 2 cells of its `origin` (one move and one push); a whale's `step` is
-  an integer in 0..MAX_STEP;
+- ~perception: `type` one of PERCEPTION_TYPES. In the ``grid`` frame cells are 3 integers
+  inside the grid, an obstacle has 1..MAX_CELLS `cells`, a drift's `direction` is a unit
+  axis vector or null; in a metric frame (config.PoseFrame) points are 3 finite metres on
+  the map, each taken as the map cell that contains it (an obstacle's `points`, a drift's
+  `origin` and `position`, a whale's `position`), and a drift carries `current_mps`, the
+  water velocity felt over the step (3 finite numbers of at most MAX_CURRENT_MPS), which
+  becomes the push felt and its strength by the continuous simulator's rule
+  (sim/continuous.py ``felt_push``). In both, a drift ends within 2 cells of its origin
+  (one move and one push), and a whale's `step` is an integer in 0..MAX_STEP;
 - ~faults: `capability` one of the vehicle's, `ok` a boolean, `battery_wh` a finite number in
   0..the battery's capacity;
 - ~pose, ~odom: finite numbers, the cell inside the grid, a non-zero quaternion, the node's
@@ -59,6 +64,7 @@ MAX_TEXT_CHARS = 2_000_000  # one JSON message (100,000 cells written with space
 MAX_STEP = 10_000_000  # a whale sighting's step (115 days at one step a second)
 MAX_FUTURE_S = 10.0  # how far a pose's stamp may be ahead of the node's clock
 MAX_DRIFT_CELLS = 2  # a drift's end from its origin: one move and one push (Manhattan)
+MAX_CURRENT_MPS = 20.0  # a drift's felt current, per axis (ten times a strong tidal race)
 
 
 class MessageError(AuvplanError):
@@ -77,11 +83,14 @@ class ObstaclePerception:
 @dataclass(frozen=True)
 class DriftPerception:
     """The outcome of one step: it started in `origin` and ended in `cell`; `direction` is
-    the push felt (a unit axis vector), or None when the vehicle arrived where it meant to."""
+    the push felt (a unit axis vector), or None when the vehicle arrived where it meant to;
+    `strength` how much of a push per step it is (WorldModel.feel_current's amount: 1 on
+    the grid; from a metric drift's current, min(1, |c_a| · Δt / s))."""
 
     origin: Cell
     cell: Cell
     direction: Cell | None
+    strength: float = 1.0
     type: str = field(default="drift", init=False)
 
 
@@ -189,8 +198,15 @@ def parse_cell(value: Any, grid: Grid | None, where: str) -> Cell:
     return cell
 
 
-def parse_perception(text: str, grid: Grid | None = None) -> Perception:
-    """The JSON of one ~perception message, checked (cells inside `grid` if given)."""
+def parse_perception(
+    text: str,
+    grid: Grid | None = None,
+    frame: PoseFrame | None = None,
+    step_seconds: float = 10.0,
+) -> Perception:
+    """The JSON of one ~perception message, checked: in map cells (inside `grid` if given),
+    or, when `frame` is metric, in metres of that frame (module docstring); a metric
+    drift's current becomes its push over a step of `step_seconds`."""
     data = _load_object(text, "perception")
     kind = _require(data, "type", "perception")
     if not isinstance(kind, str) or kind not in PERCEPTION_TYPES:
@@ -198,9 +214,70 @@ def parse_perception(text: str, grid: Grid | None = None) -> Perception:
             f"perception: unknown type {show(kind)} (expected one of {', '.join(PERCEPTION_TYPES)})"
         )
     where = f"perception {kind}"
+    if frame is not None and frame.metric:
+        if kind == "obstacle":
+            return _obstacle_m(data, frame, where)
+        if kind == "drift":
+            return _drift_m(data, frame, step_seconds, where)
+        return _whale_m(data, frame, where)
     if kind == "obstacle":
         return _obstacle(data, grid, where)
     return _drift(data, grid, where) if kind == "drift" else _whale(data, grid, where)
+
+
+def _metric_field(data: Mapping[str, Any], key: str, frame: PoseFrame, where: str) -> Any:
+    """A field of a metric perception; a message in cells is told the node's frame."""
+    if key not in data:
+        raise MessageError(
+            f"{where}: missing field '{key}' (the node's frame {frame.frame_id!r} is metric: "
+            "perceptions are in metres, see docs/ros.md)"
+        )
+    return data[key]
+
+
+def parse_point(value: Any, frame: PoseFrame, where: str) -> Cell:
+    """An [x, y, z] point in metres of a metric `frame`: the map cell that contains it."""
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise MessageError(f"{where}: expected a point [x, y, z] in metres, got {show(value)}")
+    return _metric_cell(frame, _finite(value, 3, where), where)
+
+
+def _obstacle_m(data: dict[str, Any], frame: PoseFrame, where: str) -> ObstaclePerception:
+    points = _metric_field(data, "points", frame, where)
+    if not isinstance(points, list) or not points:
+        raise MessageError(
+            f"{where}: 'points' must be a non-empty array of [x, y, z] metres, got {show(points)}"
+        )
+    if len(points) > MAX_CELLS:
+        raise MessageError(f"{where}: {len(points)} points, more than {MAX_CELLS}")
+    parsed = (parse_point(p, frame, f"{where}: points[{i}]") for i, p in enumerate(points))
+    return ObstaclePerception(tuple(dict.fromkeys(parsed)))
+
+
+def _drift_m(
+    data: dict[str, Any], frame: PoseFrame, step_seconds: float, where: str
+) -> DriftPerception:
+    from auvplan.sim.continuous import felt_push  # the continuous simulator's rule
+
+    origin = parse_point(_metric_field(data, "origin", frame, where), frame, f"{where}: origin")
+    cell = parse_point(_metric_field(data, "position", frame, where), frame, f"{where}: position")
+    raw = _metric_field(data, "current_mps", frame, where)
+    if not isinstance(raw, list | tuple) or len(raw) != 3:
+        raise MessageError(f"{where}: 'current_mps' must be [vx, vy, vz] in m/s, got {show(raw)}")
+    v = _finite(raw, 3, f"{where}: current_mps")
+    if max(abs(c) for c in v) > MAX_CURRENT_MPS:
+        raise MessageError(
+            f"{where}: current_mps {show(v)} is faster than {MAX_CURRENT_MPS:g} m/s on an axis"
+        )
+    _check_drift_reach(origin, cell, where)
+    lx, ly, lz = frame.local_point(v)
+    direction, strength = felt_push((lx, ly, lz), frame.cell_size_m, step_seconds)
+    return DriftPerception(origin, cell, direction, strength)
+
+
+def _whale_m(data: dict[str, Any], frame: PoseFrame, where: str) -> WhalePerception:
+    cell = parse_point(_metric_field(data, "position", frame, where), frame, f"{where}: position")
+    return WhalePerception(cell, _whale_step(data, where))
 
 
 def _obstacle(data: dict[str, Any], grid: Grid | None, where: str) -> ObstaclePerception:
@@ -225,26 +302,40 @@ def _drift(data: dict[str, Any], grid: Grid | None, where: str) -> DriftPercepti
             f"{where}: direction {list(direction)} is not a unit axis vector "
             "([1,0,0], [-1,0,0], [0,1,0], [0,-1,0], [0,0,1], [0,0,-1]) or null"
         )
+    _check_drift_reach(origin, cell, where)
+    return DriftPerception(origin, cell, direction)
+
+
+def _check_drift_reach(origin: Cell, cell: Cell, where: str) -> None:
     if sum(abs(a - b) for a, b in zip(origin, cell, strict=True)) > MAX_DRIFT_CELLS:
         raise MessageError(
             f"{where}: cell {list(cell)} is more than {MAX_DRIFT_CELLS} cells from origin "
             f"{list(origin)} (one step moves one cell, a push one more)"
         )
-    return DriftPerception(origin, cell, direction)
 
 
 def _whale(data: dict[str, Any], grid: Grid | None, where: str) -> WhalePerception:
     cell = parse_cell(_require(data, "cell", where), grid, f"{where}: cell")
+    return WhalePerception(cell, _whale_step(data, where))
+
+
+def _whale_step(data: dict[str, Any], where: str) -> int | None:
     step = data.get("step")
     if step is not None and (not isinstance(step, int) or isinstance(step, bool) or step < 0):
         raise MessageError(f"{where}: 'step' must be an integer >= 0, got {show(step)}")
     if step is not None and step > MAX_STEP:
         raise MessageError(f"{where}: 'step' {show(step)} is more than {MAX_STEP}")
-    return WhalePerception(cell, step)
+    return step
 
 
-def perception_to_json(p: Perception) -> str:
-    """The ~perception JSON of a perception (parse_perception's inverse)."""
+def perception_to_json(
+    p: Perception, frame: PoseFrame | None = None, step_seconds: float = 10.0
+) -> str:
+    """The ~perception JSON of a perception (parse_perception's inverse): in cells, or in
+    metres of a metric `frame` (cell centres; a drift's current is the mean drift of its
+    push, direction · strength · s / Δt, which reads back as the same push and strength)."""
+    if frame is not None and frame.metric:
+        return _perception_m(p, frame, step_seconds)
     if isinstance(p, ObstaclePerception):
         return json.dumps({"type": "obstacle", "cells": [list(c) for c in p.cells]})
     if isinstance(p, DriftPerception):
@@ -257,6 +348,26 @@ def perception_to_json(p: Perception) -> str:
             }
         )
     out: dict[str, Any] = {"type": "whale", "cell": list(p.cell)}
+    if p.step is not None:
+        out["step"] = p.step
+    return json.dumps(out)
+
+
+def _perception_m(p: Perception, frame: PoseFrame, step_seconds: float) -> str:
+    if isinstance(p, ObstaclePerception):
+        return json.dumps({"type": "obstacle", "points": [frame.position_m(c) for c in p.cells]})
+    if isinstance(p, DriftPerception):
+        speed = p.strength * frame.cell_size_m / step_seconds
+        local = [0.0, 0.0, 0.0] if p.direction is None else [d * speed for d in p.direction]
+        return json.dumps(
+            {
+                "type": "drift",
+                "origin": frame.position_m(p.origin),
+                "position": frame.position_m(p.cell),
+                "current_mps": frame.point_m(local, None),
+            }
+        )
+    out: dict[str, Any] = {"type": "whale", "position": frame.position_m(p.cell)}
     if p.step is not None:
         out["step"] = p.step
     return json.dumps(out)

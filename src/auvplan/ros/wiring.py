@@ -300,7 +300,11 @@ class AdapterNode:
         received = time.monotonic()
 
         def apply() -> str | None:
-            return self.core.apply_perception(parse_perception(msg.data, self.core.mission.grid))
+            core = self.core
+            p = parse_perception(
+                msg.data, core.mission.grid, core.frame, core.mission.energy.step_seconds
+            )
+            return core.apply_perception(p)
 
         ok, cause = self._accept("~perception", apply)
         if ok:
