@@ -706,3 +706,62 @@ def test_metric_poses_path_and_markers_in_rviz_frames(
     assert max(abs(a - b) for a, b in zip(start, to_m((5, 6, 10), s), strict=True)) <= s
     on_path = {tuple(w["cell"]) for w in plan["waypoints"]}
     assert not on_path & {tuple(c) for c in blocked}
+
+
+# ---------------------------------------------------------------------- closed loop
+@pytest.mark.parametrize(
+    ("mission_name", "outcome"),
+    [("pipeline-current", "completed"), ("pipeline-sensor-loss", "aborted")],
+)
+def test_a_continuous_mission_flown_through_the_node_ends_as_in_process(
+    rospy_client: Any,
+    start_node: Any,
+    listeners: Any,
+    continuous_log: Any,
+    mission_name: str,
+    outcome: str,
+) -> None:
+    """The continuous simulator flies a mission closed loop over the node's topics
+    (auvplan.ros.sim_bridge over wiring.RosNodeLink): it publishes odometry in metres, the
+    drift felt and the events' faults; the node publishes every plan, and the vehicle flies
+    their waypoints. The outcome and its reason are the in-process run's, and the replans
+    the in-process run made happened here too, each a plan of the node's."""
+    from auvplan.mission.mission import load_mission
+    from auvplan.ros.sim_bridge import BridgedSimulation
+    from auvplan.ros.wiring import RosNodeLink, load_ros
+    from auvplan.sim.runner import run_mission
+
+    mission = load_mission(mission_name)
+    reference = (
+        continuous_log
+        if mission_name == "pipeline-current"
+        else run_mission(mission, dynamics="continuous")
+    )
+    assert reference.outcome == outcome  # the scenario's thesis outcome, in process
+    node, plans = _started(start_node, listeners, f"_mission:={mission_name}", "_frame_id:=map")
+    link = RosNodeLink(load_ros(), f"/{node.name}", "map", timeout_s=TIMEOUT)
+    try:
+        sim = BridgedSimulation(mission, link)
+        log = sim.run()
+    finally:
+        link.close()
+    assert node.proc.poll() is None, node.stderr()
+    assert (log.outcome, log.reason) == (reference.outcome, reference.reason)
+    assert log.surfaced and log.dynamics == "continuous"
+    assert len(log.replans) >= len(reference.replans) >= 1
+    for r in reference.replans:  # the in-process replans, by what caused them
+        assert any(b.cause.split(",")[0] == r.cause.split(",")[0] for b in log.replans), r.cause
+    # every plan flown is one the node published on ~plan, in sequence order
+    flown = [p.seq for p in sim.node_adapter.plans]
+    assert flown[0] == 1 and flown == sorted(set(flown))
+    assert len(flown) == len(log.adapter_calls) == len(log.replans) + 1
+    published = {m["seq"]: m for _, m in plans.messages}
+    for p in sim.node_adapter.plans:
+        assert published[p.seq]["primitives"] == p.primitives
+    print(
+        f"{mission_name}: {log.steps} steps, {len(log.replans)} replans flown "
+        f"(in process {len(reference.replans)}), {max(published)} plans published"
+    )
+    status = link.status
+    assert status is not None and sum(v["rejected"] for v in status.inputs.values()) == 0
+    assert status.inputs["~odom"]["accepted"] == log.steps  # one pose a step, in metres

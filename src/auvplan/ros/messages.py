@@ -27,8 +27,9 @@ or not at all):
   `origin` and `position`, a whale's `position`), and a drift carries `current_mps`, the
   water velocity felt over the step (3 finite numbers of at most MAX_CURRENT_MPS), which
   becomes the push felt and its strength by the continuous simulator's rule
-  (sim/continuous.py ``felt_push``). In both, a drift ends within 2 cells of its origin
-  (one move and one push), and a whale's `step` is an integer in 0..MAX_STEP;
+  (sim/continuous.py ``felt_push``). A drift ends within 2 cells of its origin (one move
+  and one push; in metres, plus the cells the current felt carries the vehicle in a step),
+  and a whale's `step` is an integer in 0..MAX_STEP;
 - ~faults: `capability` one of the vehicle's, `ok` a boolean, `battery_wh` a finite number in
   0..the battery's capacity;
 - ~pose, ~odom: finite numbers, the cell inside the grid, a non-zero quaternion, the node's
@@ -269,7 +270,8 @@ def _drift_m(
         raise MessageError(
             f"{where}: current_mps {show(v)} is faster than {MAX_CURRENT_MPS:g} m/s on an axis"
         )
-    _check_drift_reach(origin, cell, where)
+    pushed_cells = math.ceil(sum(abs(c) for c in v) * step_seconds / frame.cell_size_m - 1e-9)
+    _check_drift_reach(origin, cell, where, MAX_DRIFT_CELLS + pushed_cells)
     lx, ly, lz = frame.local_point(v)
     direction, strength = felt_push((lx, ly, lz), frame.cell_size_m, step_seconds)
     return DriftPerception(origin, cell, direction, strength)
@@ -306,11 +308,15 @@ def _drift(data: dict[str, Any], grid: Grid | None, where: str) -> DriftPercepti
     return DriftPerception(origin, cell, direction)
 
 
-def _check_drift_reach(origin: Cell, cell: Cell, where: str) -> None:
-    if sum(abs(a - b) for a, b in zip(origin, cell, strict=True)) > MAX_DRIFT_CELLS:
+def _check_drift_reach(origin: Cell, cell: Cell, where: str, reach: int = MAX_DRIFT_CELLS) -> None:
+    """A drift ends within `reach` cells (Manhattan) of its origin: one move and one push
+    on the grid; in metres one move, one cell of rounding and the cells the current felt
+    carries the vehicle in a step, ceil(|c|_1 · Δt / s)."""
+    if sum(abs(a - b) for a, b in zip(origin, cell, strict=True)) > reach:
         raise MessageError(
-            f"{where}: cell {list(cell)} is more than {MAX_DRIFT_CELLS} cells from origin "
-            f"{list(origin)} (one step moves one cell, a push one more)"
+            f"{where}: cell {list(cell)} is more than {reach} cells from origin "
+            f"{list(origin)} (one step moves one cell, a push one more"
+            + (", the current felt the rest)" if reach > MAX_DRIFT_CELLS else ")")
         )
 
 

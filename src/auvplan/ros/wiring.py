@@ -14,6 +14,7 @@ Abuse: a callback never raises. Every message is checked whole by its topic's sc
 from __future__ import annotations
 
 import json
+import re
 import sys
 import threading
 import time
@@ -36,6 +37,7 @@ from auvplan.ros.messages import (
     pose_to_state,
     show,
 )
+from auvplan.ros.sim_bridge import BridgeError
 
 DEBIAN_PACKAGES = (
     "ros-core",
@@ -354,3 +356,148 @@ class AdapterNode:
             why = cur.reason if cur is not None else ""
             return resp(success=False, message=f"emergency surface ordered ({why}): not replanning")
         return resp(success=msg.feasible, message=msg.summary())
+
+
+# ---------------------------------------------------------------------- a simulated vehicle
+def _connected(pub: Any) -> Callable[[], bool]:
+    return lambda: bool(pub.get_num_connections() > 0)
+
+
+LINK_TIMEOUT_S = 20.0  # any wait of the simulated vehicle on the node
+_PLAN_SEQ = re.compile(r"^plan (\d+) ")
+
+
+class RosNodeLink:
+    """The simulated vehicle's link to a running node over ROS 1 (sim_bridge.NodeLink):
+    ``~odom`` (nav_msgs/Odometry: the pose in metres in the node's frame; the twist is
+    left zero, the node ignores it), ``~perception`` and ``~faults`` out; ``~plan`` and
+    ``~status`` in; ``~replan`` called. `node` is the node's name (``/auvplan_adapter``),
+    `frame_id` its ``~frame_id``. rospy must be initialised (``rospy.init_node``) by the
+    caller. Every wait ends within `timeout_s` with a BridgeError saying what it waited for.
+
+    settle: the node's ``~status`` counts, per input topic, the messages it took; the link
+    waits for a status that counts every message it sent (a perception or fault brings one
+    out at once, after any replan it caused; poses within about a second)."""
+
+    def __init__(
+        self, ros: Ros, node: str, frame_id: str, timeout_s: float = LINK_TIMEOUT_S
+    ) -> None:
+        rp = ros.rospy
+        self.ros, self.rospy, self.timeout_s = ros, rp, timeout_s
+        self._frame_id = frame_id
+        self.node = node.rstrip("/")
+        self._cond = threading.Condition()
+        self.plans: dict[int, PlanMessage] = {}
+        self.status: StatusMessage | None = None
+        self.sent = {"~odom": 0, "~perception": 0, "~faults": 0}
+        self._subs = [
+            rp.Subscriber(f"{self.node}/plan", ros.String, self._on_plan, queue_size=100),
+            rp.Subscriber(f"{self.node}/status", ros.String, self._on_status, queue_size=100),
+        ]
+        self._odom = rp.Publisher(f"{self.node}/odom", ros.Odometry, queue_size=100)
+        self._perception = rp.Publisher(f"{self.node}/perception", ros.String, queue_size=100)
+        self._faults = rp.Publisher(f"{self.node}/faults", ros.String, queue_size=100)
+        self._replan = rp.ServiceProxy(f"{self.node}/replan", ros.Trigger)
+        for pub in (self._odom, self._perception, self._faults):
+            self._wait(_connected(pub), f"the node subscribed to {pub.name}")
+
+    @property
+    def frame_id(self) -> str:
+        return self._frame_id
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.unregister()
+        for pub in (self._odom, self._perception, self._faults):
+            pub.unregister()
+
+    # ------------------------------------------------------------------ in
+    def _on_plan(self, msg: Any) -> None:
+        plan = PlanMessage.from_json(msg.data)
+        with self._cond:
+            self.plans[plan.seq] = plan
+            self._cond.notify_all()
+
+    def _on_status(self, msg: Any) -> None:
+        status = StatusMessage.from_json(msg.data)
+        with self._cond:
+            self.status = status
+            self._cond.notify_all()
+
+    def _wait(self, done: Callable[[], bool], what: str) -> None:
+        deadline = time.monotonic() + self.timeout_s
+        with self._cond:
+            while not done():
+                left = deadline - time.monotonic()
+                if left <= 0 or self.rospy.is_shutdown():
+                    raise BridgeError(f"no answer from {self.node} in {self.timeout_s} s: {what}")
+                self._cond.wait(min(left, 0.05))
+
+    # ------------------------------------------------------------------ out
+    def pose(self, position: list[float], yaw: float) -> None:
+        m = self.ros.Odometry()
+        m.header.frame_id = self._frame_id
+        m.header.stamp = self.rospy.Time.now()
+        p, o = m.pose.pose.position, m.pose.pose.orientation
+        p.x, p.y, p.z = position
+        o.x, o.y, o.z, o.w = quaternion_of_yaw(yaw)
+        self._send("~odom", self._odom, m)
+
+    def perception(self, text: str) -> None:
+        self._send("~perception", self._perception, self.ros.String(data=text))
+
+    def fault(self, text: str) -> None:
+        self._send("~faults", self._faults, self.ros.String(data=text))
+
+    def _send(self, topic: str, pub: Any, msg: Any) -> None:
+        with self._cond:
+            self.sent[topic] += 1
+        pub.publish(msg)
+
+    def settle(self) -> None:
+        def taken() -> bool:
+            st = self.status
+            if st is None:
+                return False
+            for topic, n in self.sent.items():
+                counts = st.inputs.get(topic, {})
+                if counts.get("rejected", 0):
+                    raise BridgeError(
+                        f"{self.node} rejected a {topic} message: {counts.get('last_error')}"
+                    )
+                if counts.get("accepted", 0) < n:
+                    return False
+            return True
+
+        self._wait(taken, f"~status counting the messages sent ({self.sent})")
+
+    # ------------------------------------------------------------------ plans
+    def initial_plan(self) -> PlanMessage:
+        self._wait(lambda: 1 in self.plans, "the initial plan (seq 1) on ~plan")
+        return self.plans[1]
+
+    def replan(self) -> PlanMessage:
+        box: dict[str, Any] = {}
+
+        def call() -> None:
+            try:
+                self._replan.wait_for_service(timeout=self.timeout_s)
+                box["answer"] = self._replan()
+            except Exception as exc:  # reported below, as a BridgeError
+                box["error"] = exc
+
+        t = threading.Thread(target=call, daemon=True)  # a service call has no timeout
+        t.start()
+        t.join(self.timeout_s)
+        if t.is_alive() or "error" in box:
+            why = box.get("error", f"no answer in {self.timeout_s} s")
+            raise BridgeError(f"{self.node}/replan failed: {why}")
+        m = _PLAN_SEQ.match(box["answer"].message)
+        if m is None:  # an emergency surface ordered earlier: the plan in force
+            self._wait(lambda: self.status is not None, "~status")
+            assert self.status is not None
+            seq = self.status.plan_seq
+        else:
+            seq = int(m.group(1))
+        self._wait(lambda: seq in self.plans, f"plan {seq} on ~plan")
+        return self.plans[seq]

@@ -42,7 +42,10 @@ class Simulation:
         replan: bool | None = None,
         seed: int | None = None,
         learning_progress: ProgressFactory | None = None,
+        adapter: MissionAdapter | None = None,
     ):
+        """`adapter`: the mission adapter the executive asks for plans (default: a fresh
+        MissionAdapter; auvplan.ros.sim_bridge passes one that asks a ROS node)."""
         self.mission = mission
         self.seed = mission.spec.seed if seed is None else seed
         self.replan = mission.spec.adapter.replan if replan is None else replan
@@ -51,7 +54,9 @@ class Simulation:
         self.truth: WorldTruth = self.stepper.truth
         self.model: WorldModel = mission.new_world_model()
         self.vehicle: VehicleState = mission.new_vehicle()
-        self.adapter = MissionAdapter(mission, seed=self.seed, learning_progress=learning_progress)
+        self.adapter = adapter or MissionAdapter(
+            mission, seed=self.seed, learning_progress=learning_progress
+        )
         self.executive = Executive(mission, self.adapter, self.replan)
         self._target_seen = False
         self.log = RunLog(
