@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 import re
 import shutil
@@ -686,3 +687,70 @@ def test_the_slider_moves_the_vehicle_in_chromium(
     assert not [e for e in chrome.get_log("browser") if e.get("level") == "SEVERE"]
     shot = tmp_path / "continuous.png"
     assert chrome.save_screenshot(str(shot))
+
+
+WHALE = """
+var gd = document.getElementById('scene-plot');
+for (var i = 0; i < gd.data.length; i++) {
+  if (gd.data[i].meta && gd.data[i].meta.role === 'whale') {
+    return [gd.data[i].x[0], gd.data[i].y[0], gd.data[i].z[0]]; } }
+return null;
+"""
+
+
+@pytest.mark.browser
+def test_the_slider_moves_the_vehicle_and_the_whale_in_chromium(
+    chrome: Any, tmp_path: Path
+) -> None:
+    """A continuous whale run's page: no console errors, offline; at every time the slider
+    is moved to, the vehicle is at that sample's pose and the whale where it was after the
+    steps done by then (the run log's whale cell, in metres), and both move."""
+    from auvplan.mission.mission import Mission
+    from auvplan.mission.schema import parse_mission
+    from auvplan.report.scene import build_scene
+    from auvplan.sim.runner import run_mission
+    from conftest import TINY_WHALE
+
+    if isinstance(chrome, str):
+        pytest.fail(chrome, pytrace=False)
+    log = run_mission(Mission(parse_mission(TINY_WHALE, "test"), "test"), dynamics="continuous")
+    s = 5.0
+    page = tmp_path / "whale-continuous.html"
+    page.write_text(render_html(log, scene=build_scene(log, s)), encoding="utf-8")
+    logs = open_page(chrome, page)
+    severe = [e for e in logs if e.get("level") == "SEVERE"]
+    assert not severe, severe
+    resources = chrome.execute_script(
+        "return performance.getEntriesByType('resource').map(function (e) { return e.name; });"
+    )
+    assert all(not str(r).startswith(("http:", "https:")) for r in resources), resources
+
+    start_cell = TINY_WHALE["mission"]["whale"]["path"][0]
+    step_s = log.duration_s / log.steps  # 10 s: no thruster was lost
+
+    def whale_after(t: float) -> list[float]:
+        """The whale after the steps done by time t (the run log's cells, in metres)."""
+        k = min(log.steps, math.floor(t / step_s + 1e-9))
+        cell = start_cell if k == 0 else log.step_records[k - 1].whale_cell
+        assert cell is not None
+        return [c * s for c in cell]
+
+    seen = []
+    for i in (0, len(log.samples) // 3, 2 * len(log.samples) // 3, len(log.samples) - 1):
+        if i:
+            move_slider(chrome, i)
+        sample = log.samples[i]
+        pose = chrome.execute_script(POSE)
+        assert pose == pytest.approx([sample["x"], sample["y"], sample["z"]], abs=1e-3)
+        whale = chrome.execute_script(WHALE)
+        assert whale == pytest.approx(whale_after(sample["t"]), abs=1e-3)
+        state = chrome.execute_script(STATE)
+        assert state["cursor"] == pytest.approx(sample["t"] / step_s)
+        assert state["label"].startswith(f"t = {sample['t']:.0f} s")
+        assert state["camera"] is True
+        seen.append((tuple(pose), tuple(whale)))
+    assert len({p for p, _ in seen}) == len(seen)  # the vehicle moved between them
+    assert len({w for _, w in seen}) >= 3  # and so did the whale
+    assert not [e for e in chrome.get_log("browser") if e.get("level") == "SEVERE"]
+    scene_img = load_png(chrome.find_element("id", "scene-plot").screenshot_as_png)
+    assert_not_blank(scene_img)
