@@ -441,6 +441,17 @@ def open_page(driver: Any, path: Path) -> list[dict[str, Any]]:
     return logs
 
 
+def assert_quiet_and_offline(driver: Any, logs: list[dict[str, Any]]) -> None:
+    """No console errors, and every resource the page loaded is the page itself (no
+    network)."""
+    severe = [e for e in logs if e.get("level") == "SEVERE"]
+    assert not severe, severe
+    resources = driver.execute_script(
+        "return performance.getEntriesByType('resource').map(function (e) { return e.name; });"
+    )
+    assert all(not str(r).startswith(("http:", "https:")) for r in resources), resources
+
+
 def load_png(data: bytes) -> np.ndarray:
     import io
 
@@ -473,14 +484,7 @@ def test_page_renders_in_chromium(
     log = {"pipeline": pipeline_log, "whale": whale_log, "synthetic": synthetic_log()}[which]
     page = write_html(log, tmp_path / f"{which}.html")
     logs = open_page(chrome, page)
-    severe = [e for e in logs if e.get("level") == "SEVERE"]
-    assert not severe, severe
-
-    # offline: every resource the page loaded is the page itself (no network)
-    resources = chrome.execute_script(
-        "return performance.getEntriesByType('resource').map(function (e) { return e.name; });"
-    )
-    assert all(not str(r).startswith(("http:", "https:")) for r in resources), resources
+    assert_quiet_and_offline(chrome, logs)
     assert chrome.execute_script("return typeof Plotly === 'object' && !!Plotly.newPlot;")
     assert chrome.title.endswith("| auvplan run report")
 
@@ -653,12 +657,7 @@ def test_the_slider_moves_the_vehicle_in_chromium(
     page = tmp_path / "continuous.html"
     page.write_text(continuous_page(log, appears_at=40), encoding="utf-8")
     logs = open_page(chrome, page)
-    severe = [e for e in logs if e.get("level") == "SEVERE"]
-    assert not severe, severe
-    resources = chrome.execute_script(
-        "return performance.getEntriesByType('resource').map(function (e) { return e.name; });"
-    )
-    assert all(not str(r).startswith(("http:", "https:")) for r in resources), resources
+    assert_quiet_and_offline(chrome, logs)
 
     s0 = log.samples[0]
     assert chrome.execute_script(POSE) == pytest.approx([s0["x"], s0["y"], s0["z"]], abs=1e-3)
@@ -718,12 +717,7 @@ def test_the_slider_moves_the_vehicle_and_the_whale_in_chromium(
     page = tmp_path / "whale-continuous.html"
     page.write_text(render_html(log, scene=build_scene(log, s)), encoding="utf-8")
     logs = open_page(chrome, page)
-    severe = [e for e in logs if e.get("level") == "SEVERE"]
-    assert not severe, severe
-    resources = chrome.execute_script(
-        "return performance.getEntriesByType('resource').map(function (e) { return e.name; });"
-    )
-    assert all(not str(r).startswith(("http:", "https:")) for r in resources), resources
+    assert_quiet_and_offline(chrome, logs)
 
     start_cell = TINY_WHALE["mission"]["whale"]["path"][0]
     step_s = log.duration_s / log.steps  # 10 s: no thruster was lost
