@@ -765,3 +765,36 @@ def test_a_continuous_mission_flown_through_the_node_ends_as_in_process(
     status = link.status
     assert status is not None and sum(v["rejected"] for v in status.inputs.values()) == 0
     assert status.inputs["~odom"]["accepted"] == log.steps  # one pose a step, in metres
+
+
+def _ros_sim(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess[str]:
+    """`auvplan ros-sim ARGS` against this session's roscore (its environment)."""
+    cmd = [sys.executable, "-c", "from auvplan.cli import main; main()", "ros-sim", *args]
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        pytest.fail(f"auvplan ros-sim did not end in {timeout} s: {exc.stderr!r}")
+
+
+def test_ros_sim_flies_the_nodes_mission_from_the_command_line(
+    start_node: Any, listeners: Any
+) -> None:
+    """`auvplan ros-sim --node NAME` reads the node's mission and frame from the parameter
+    server and flies it: pipeline-sensor-loss ends in the emergency surface, exit code 1,
+    the run log as JSON; a node that is not there is exit code 2 with a message."""
+    node, _ = _started(
+        start_node, listeners, "_mission:=pipeline-sensor-loss", "_frame_id:=odom_ned"
+    )
+    r = _ros_sim("--node", node.name, "--json", "--timeout", str(TIMEOUT))
+    assert r.returncode == 1, r.stderr
+    log = json.loads(r.stdout)
+    assert log["scenario"] == "pipeline-sensor-loss" and log["dynamics"] == "continuous"
+    assert log["outcome"] == "aborted" and "no working means to inspect" in log["reason"]
+    assert log["surfaced"] is True
+    assert node.proc.poll() is None, node.stderr()
+    wrong = _ros_sim("--node", node.name, "--mission", "pipeline-current")
+    assert wrong.returncode == 2 and "plans for 'pipeline-sensor-loss'" in wrong.stderr
+    missing = _ros_sim("--node", "/nobody_here")
+    assert missing.returncode == 2, missing.stderr
+    assert "no mission adapter node /nobody_here" in missing.stderr
+    assert "Traceback" not in missing.stderr + wrong.stderr

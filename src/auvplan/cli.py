@@ -695,6 +695,53 @@ def layout() -> None:
     sys.stdout.flush()
 
 
+@app.command("ros-sim")
+def ros_sim(
+    mission: Annotated[
+        str | None,
+        typer.Option(
+            "--mission",
+            "-m",
+            metavar="SCENARIO_OR_FILE",
+            help="The mission to fly (default: the node's ~mission; it must be the node's).",
+        ),
+    ] = None,
+    node: Annotated[
+        str, typer.Option("--node", help="The mission adapter node's name.")
+    ] = "/auvplan_adapter",
+    seed: Annotated[
+        int | None,
+        typer.Option("--seed", min=0, help="Random seed (default: the mission file's seed)."),
+    ] = None,
+    timeout: Annotated[
+        float,
+        typer.Option(
+            "--timeout", min=0.1, max=3600.0, help="Seconds to wait for each answer of the node."
+        ),
+    ] = 20.0,
+    json_output: Annotated[
+        bool, typer.Option("--json", help="Print the run log as one JSON object, nothing else.")
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")
+    ] = False,
+) -> None:
+    """Fly a pipeline mission with the continuous simulator against a running
+    `auvplan ros-adapter` node, closed loop over its topics (poses and perceptions in
+    metres, faults; the node's plans), and report how it went, as `run` does.
+
+    The node's ~frame_id must be metric (e.g. _frame_id:=map). Exit code: 0 completed,
+    1 aborted or failed, 2 ROS, the master or the node missing, or a user error. The
+    reference is docs/ros.md.
+    """
+    with user_errors():
+        from auvplan.ros.lifecycle import fly_mission
+
+        log = fly_mission(mission, node, timeout, seed)
+    _report_run(log, log.to_dict(), [], json_output, quiet)
+    raise typer.Exit(EXIT_OK if log.outcome == "completed" else EXIT_MISSION)
+
+
 ros_cli.register(app)
 app.add_typer(campaign_app, name="campaign")
 

@@ -3,7 +3,9 @@
 :func:`run_node` loads ROS (auvplan.ros.wiring.load_ros), checks the master, starts rospy
 with its own signal handlers off, reads the configuration (auvplan.ros.config), builds the
 core (auvplan.ros.core) and its wiring, then waits in the main thread for SIGINT, SIGTERM
-or ROS's shutdown, publishing the ~status that inputs left pending. Exit code 0 when the
+or ROS's shutdown, publishing the ~status that inputs left pending. :func:`fly_mission`
+runs the simulated vehicle of auvplan.ros.sim_bridge against a running node
+(``auvplan ros-sim``). Exit code 0 when the
 node was stopped, 2 when ROS, the master or the configuration is missing or wrong (the
 message says which, without a traceback). The node starts no thread of its own. The
 reference is docs/ros.md.
@@ -22,7 +24,9 @@ from typing import Any
 from auvplan.errors import AuvplanError
 from auvplan.ros.config import configured_mission, read_params
 from auvplan.ros.core import AdapterCore
-from auvplan.ros.wiring import AdapterNode, RosUnavailable, load_ros
+from auvplan.ros.sim_bridge import BridgeError, run_bridged
+from auvplan.ros.wiring import LINK_TIMEOUT_S, AdapterNode, RosNodeLink, RosUnavailable, load_ros
+from auvplan.sim.log import RunLog
 
 NODE_NAME = "auvplan_adapter"
 
@@ -155,3 +159,53 @@ def _run(stop: SignalStop, mission: str | None, ros_args: Sequence[str], node_na
         if rospy.is_shutdown() or stop.requested:
             return shutdown()
         raise
+
+
+# ---------------------------------------------------------------------- a simulated vehicle
+SIM_NODE_NAME = "auvplan_sim"
+
+
+def fly_mission(
+    mission: str | None = None,
+    node: str = f"/{NODE_NAME}",
+    timeout_s: float = LINK_TIMEOUT_S,
+    seed: int | None = None,
+) -> RunLog:
+    """Fly a pipeline mission with the continuous simulator against the running node
+    `node` (auvplan.ros.sim_bridge; `auvplan ros-sim`), as the anonymous ROS node
+    ``auvplan_sim``, and return the run log. The node's frame is its ``~frame_id``
+    parameter; the mission is `mission` or, by default, the node's ``~mission``, and must
+    be the node's. AuvplanError when ROS, the master or the node is missing, the missions
+    differ, or the node stops answering (each wait: `timeout_s`)."""
+    from auvplan.mission.mission import load_mission
+
+    ros = load_ros()
+    rospy = ros.rospy
+    import rosgraph
+
+    if not rosgraph.is_master_online():
+        uri = rosgraph.get_master_uri()
+        raise AuvplanError(f"no ROS master at {uri}: start roscore, or set ROS_MASTER_URI")
+    name = "/" + node.strip("/")
+    rospy.init_node(SIM_NODE_NAME, anonymous=True, disable_signals=True)
+    try:
+        if not rospy.has_param(f"{name}/frame_id") or not rospy.has_param(f"{name}/mission"):
+            raise BridgeError(
+                f"no mission adapter node {name}: its ~frame_id and ~mission parameters are "
+                "not on the parameter server (start `auvplan ros-adapter` first, or name the "
+                "node with --node)"
+            )
+        theirs = load_mission(str(rospy.get_param(f"{name}/mission")))
+        flown = theirs if mission is None else load_mission(mission)
+        if flown.name != theirs.name:
+            raise BridgeError(
+                f"--mission {mission!r} is mission {flown.name!r}, but the node {name} plans "
+                f"for {theirs.name!r}"
+            )
+        link = RosNodeLink(ros, name, str(rospy.get_param(f"{name}/frame_id")), timeout_s)
+        try:
+            return run_bridged(flown, link, seed)
+        finally:
+            link.close()
+    finally:
+        rospy.signal_shutdown("simulated mission done")
