@@ -440,3 +440,33 @@ def test_a_metric_drift_updates_the_core_with_its_strength(mission: Mission) -> 
     (cur,) = core.model.currents
     (ref,) = reference.currents
     assert cur.cells == ref.cells and cur.pushes == ref.pushes == {(10, 5, 27): pytest.approx(0.6)}
+
+
+# ---------------------------------------------------------------------- a thruster loss
+def test_a_speed_factor_fault_slows_the_nodes_plans(mission: Mission) -> None:
+    """{"speed_factor": f} sets the vehicle's speed factor (a thruster loss) and replans;
+    the adapter then plans forward moves at Δt / f, as in process."""
+    from auvplan.ros.messages import fault_to_json, parse_fault
+
+    update = parse_fault('{"speed_factor": 0.5}')
+    assert update == FaultUpdate((), None, 0.5)
+    assert parse_fault(fault_to_json(update)) == update
+    for bad in ("1.5", "-0.1", '"slow"', "true", "NaN"):
+        with pytest.raises(MessageError, match="'speed_factor' must be a number from 0 to 1"):
+            parse_fault(f'{{"speed_factor": {bad}}}')
+    core = _core(mission)
+    core.initial_plan()
+    cause = core.apply_fault(update)
+    assert cause == "the thrusters left give 50% of the cruise speed"
+    assert core.vehicle.speed_factor == 0.5 and core.apply_fault(update) is None
+    msg = core.replan(cause)
+    assert msg is not None and msg.feasible
+    # the same replan in process, from a vehicle with the same speed factor
+    from auvplan.adapter.adapter import MissionAdapter
+
+    vehicle = mission.new_vehicle()
+    vehicle.speed_factor = 0.5
+    ref = MissionAdapter(mission, seed=mission.spec.seed).replan_pipeline(
+        mission.new_world_model(), vehicle, 0, cause, 0
+    )
+    assert ref.plan is not None and msg.primitives == ref.plan.describe()

@@ -41,6 +41,7 @@ def _bridged(mission: Mission, frame_id: str = "map") -> tuple[RunLog, BridgedSi
         ("pipeline-sensor-loss", "map"),
         ("pipeline-obstacle", "map_ned"),
         ("pipeline-camera-loss", "map"),
+        ("pipeline-thruster-fails", "map"),  # the speed factor reaches the node
     ],
 )
 def test_a_mission_flown_with_the_nodes_plans_is_the_in_process_run(
@@ -66,6 +67,9 @@ def test_a_mission_flown_with_the_nodes_plans_is_the_in_process_run(
     assert len(sim.node_adapter.plans) == len(log.adapter_calls)
     core = sim.node_adapter.link.core  # type: ignore[attr-defined]
     assert core.vehicle.cell == log.trajectory[-1]  # the node followed the vehicle
+    # and knows its health: the capabilities and the speed factor the events left
+    assert core.vehicle.capabilities == sim.vehicle.capabilities
+    assert core.vehicle.speed_factor == sim.vehicle.speed_factor
 
 
 def test_the_node_learns_the_current_the_vehicle_felt(continuous_log: RunLog) -> None:

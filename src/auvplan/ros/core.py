@@ -504,6 +504,9 @@ class AdapterCore:
             if f.battery_wh is not None and f.battery_wh != self.vehicle.battery_wh:
                 self.vehicle.battery_wh = f.battery_wh
                 causes.append(f"battery at {f.battery_wh:.1f} Wh")
+            if f.speed_factor is not None and f.speed_factor != self.vehicle.speed_factor:
+                self.vehicle.speed_factor = f.speed_factor
+                causes.append(f"the thrusters left give {f.speed_factor:.0%} of the cruise speed")
         return "; ".join(causes) or None
 
     def _on_path(self, cells: set[Cell]) -> set[Cell]:

@@ -31,7 +31,7 @@ or not at all):
   and one push; in metres, plus the cells the current felt carries the vehicle in a step),
   and a whale's `step` is an integer in 0..MAX_STEP;
 - ~faults: `capability` one of the vehicle's, `ok` a boolean, `battery_wh` a finite number in
-  0..the battery's capacity;
+  0..the battery's capacity, `speed_factor` a finite number in 0..1;
 - ~pose, ~odom: finite numbers, the cell inside the grid, a non-zero quaternion, the node's
   frame (or none), and a stamp not far ahead of the node's clock (:func:`check_stamp`).
 """
@@ -110,10 +110,13 @@ Perception = ObstaclePerception | DriftPerception | WhalePerception
 @dataclass(frozen=True)
 class FaultUpdate:
     """A change of the vehicle's health: capabilities that now work (True) or failed
-    (False), and/or the battery's charge."""
+    (False), the battery's charge, and/or the speed factor f (VehicleState.speed_factor:
+    the share of the cruise speed the thrusters left give after a thruster loss,
+    min(1, v_surge / v_cruise))."""
 
     capabilities: tuple[tuple[str, bool], ...] = ()
     battery_wh: float | None = None
+    speed_factor: float | None = None
 
 
 def _load_object(text: str, topic: str) -> dict[str, Any]:
@@ -383,19 +386,30 @@ def parse_fault(
     text: str, known: Iterable[str] | None = None, capacity_wh: float | None = None
 ) -> FaultUpdate:
     """The JSON of one ~faults message: {"capability": NAME, "ok": BOOL} and/or
-    {"battery_wh": NUMBER}; capability names are checked against `known` and the charge
-    against `capacity_wh` if given."""
+    {"battery_wh": NUMBER} and/or {"speed_factor": NUMBER}; capability names are checked
+    against `known` and the charge against `capacity_wh` if given."""
     data = _load_object(text, "faults")
     caps: tuple[tuple[str, bool], ...] = ()
     if "capability" in data or "ok" in data:
         caps = (_capability(data, known),)
     battery = _battery(data["battery_wh"], capacity_wh) if "battery_wh" in data else None
-    if not caps and battery is None:
+    factor = _speed_factor(data["speed_factor"]) if "speed_factor" in data else None
+    if not caps and battery is None and factor is None:
         raise MessageError(
-            'faults: expected {"capability": NAME, "ok": BOOL} and/or '
-            f'{{"battery_wh": NUMBER}}, got {show(text)}'
+            'faults: expected {"capability": NAME, "ok": BOOL}, {"battery_wh": NUMBER} '
+            f'and/or {{"speed_factor": NUMBER}}, got {show(text)}'
         )
-    return FaultUpdate(caps, battery)
+    return FaultUpdate(caps, battery, factor)
+
+
+def _speed_factor(value: Any) -> float:
+    f = _number(value)
+    if f is None or not 0.0 <= f <= 1.0:
+        raise MessageError(
+            f"faults: 'speed_factor' must be a number from 0 to 1 (the share of the cruise "
+            f"speed the thrusters give), got {show(value)}"
+        )
+    return f
 
 
 def _capability(data: dict[str, Any], known: Iterable[str] | None) -> tuple[str, bool]:
@@ -433,6 +447,8 @@ def fault_to_json(f: FaultUpdate) -> str:
         out["capability"], out["ok"] = name, ok
     if f.battery_wh is not None:
         out["battery_wh"] = f.battery_wh
+    if f.speed_factor is not None:
+        out["speed_factor"] = f.speed_factor
     return json.dumps(out)
 
 

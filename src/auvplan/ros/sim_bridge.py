@@ -13,8 +13,8 @@ through a :class:`NodeLink`:
   monitor measured, sent as its mean drift velocity, push · strength · s / Δt, which the
   node reads back as the same push and strength);
 * the cells the vehicle's sonar found blocked, or that it touched, as an obstacle
-  perception (the cells' centres in metres), and the capabilities and battery charge the
-  scripted events changed (``~faults``);
+  perception (the cells' centres in metres), and the capabilities and the speed factor
+  (a thruster loss) the scripted events changed (``~faults``);
 * whenever the executive needs a plan (the initial plan, then every failure its status
   monitor or capability check flags, exactly as in process) it sends the battery's charge,
   waits until the node has taken every message (``settle``) and asks the node for a plan
@@ -33,8 +33,7 @@ for it (docs/ros.md); the simulated vehicle follows only the plans it asks for, 
 executive does in process, so a plan always answers the vehicle's state at the request.
 
 Pipeline missions only: a whale mission's follow policy is computed by the node but not
-published, so there is nothing to fly. Not sent yet: a thruster's lost thrust (the node's
-vehicle keeps its speed factor).
+published, so there is nothing to fly.
 
 The ROS 1 link is auvplan.ros.wiring.RosNodeLink (rospy); :class:`CoreLink` calls an
 :class:`~auvplan.ros.core.AdapterCore` in this process instead (tests; a model for a ROS 2
@@ -174,6 +173,7 @@ class NodeAdapter(MissionAdapter):
         vehicle = mission.new_vehicle()
         self._caps = dict(vehicle.capabilities)
         self._battery = vehicle.battery_wh
+        self._speed = vehicle.speed_factor
         self._blocked = set(mission.new_world_model().blocked)  # charted: the node has them
         self._sent = False  # anything sent yet (the node's initial plan predates it)
         self.model: WorldModel | None = None  # the vehicle's world model (set by the bridge)
@@ -227,11 +227,15 @@ class NodeAdapter(MissionAdapter):
         self.link.settle()  # one step's messages at a time: the node's queues never fill
 
     def report_events(self, vehicle: VehicleState) -> None:
-        """After the events of a step: the capabilities they failed or restored."""
+        """After the events of a step: the capabilities they failed or restored, and the
+        speed factor a thruster loss left."""
         for name, ok in vehicle.capabilities.items():
             if self._caps.get(name) != ok:
                 self._fault(FaultUpdate(((name, ok),)))
                 self._caps[name] = ok
+        if vehicle.speed_factor != self._speed:
+            self._fault(FaultUpdate(speed_factor=vehicle.speed_factor))
+            self._speed = vehicle.speed_factor
 
     def _report_model(self, model: WorldModel) -> None:
         new = sorted(model.blocked - self._blocked)
