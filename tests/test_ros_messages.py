@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from auvplan.errors import AuvplanError
 from auvplan.mission.mission import load_mission
 from auvplan.mission.primitives import Plan, PlannedStep, make_primitive
+from auvplan.ros.config import PoseFrame
 from auvplan.ros.messages import (
     MAX_CELLS,
     MAX_TEXT_CHARS,
@@ -38,6 +39,7 @@ from auvplan.ros.messages import (
     yaw_of_heading,
 )
 from auvplan.ros.node import REASON_CHARS, AdapterCore, NodeConfig, WarnLimiter
+from auvplan.world.frames import MapFrame
 from auvplan.world.grid import Grid
 
 GRID = Grid(30, 30, 30)
@@ -546,6 +548,51 @@ def test_any_perception_json_is_parsed_or_rejected(data: dict[str, object]) -> N
         return
     cells = p.cells if isinstance(p, ObstaclePerception) else (p.cell,)
     assert all(GRID.contains(c) for c in cells)
+
+
+METRIC = PoseFrame("map", MapFrame(5.0, (30, 30, 30)))
+METRIC_KEYS = st.sampled_from(["type", "points", "origin", "position", "current_mps", "step"])
+POINTS = st.lists(st.floats(-200.0, 200.0) | st.integers(-200, 200), min_size=3, max_size=3)
+METRIC_VALUES = JSON_VALUES | POINTS | st.lists(POINTS, max_size=3)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.fixed_dictionaries({"type": TYPES}, optional={}).flatmap(
+        lambda d: st.dictionaries(METRIC_KEYS, METRIC_VALUES).map(lambda e: {**e, **d})
+    )
+)
+def test_any_metric_perception_json_is_parsed_or_rejected(data: dict[str, object]) -> None:
+    """In a metric frame too: a perception is read onto the map, or rejected briefly."""
+    try:
+        p = parse_perception(json.dumps(data), GRID, METRIC)
+    except MessageError as exc:
+        assert len(str(exc)) < 400
+        return
+    cells = p.cells if isinstance(p, ObstaclePerception) else (p.cell,)
+    assert all(GRID.contains(c) for c in cells)
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ('{"type": "obstacle", "points": [[1e308, 0, -5]]}', "is outside the world"),
+        ('{"type": "obstacle", "points": [[1, 2, ' + "9" * 4_000 + "]]}", "3 finite numbers"),
+        (
+            '{"type": "obstacle", "points": [' + "[1,2,-3]," * MAX_CELLS + "[1,2,-3]]}",
+            f"{MAX_CELLS + 1} points, more than {MAX_CELLS}",
+        ),
+        (
+            '{"type": "drift", "origin": [0,0,-5], "position": [0,0,-5], '
+            '"current_mps": [0,0,1e308]}',
+            "faster than 20 m/s",
+        ),
+    ],
+)
+def test_hostile_metric_perception_is_rejected_briefly(text: str, words: str) -> None:
+    with pytest.raises(MessageError, match=_re(words)) as info:
+        parse_perception(text, GRID, METRIC)
+    assert len(str(info.value)) < 400
 
 
 @settings(max_examples=300, deadline=None)
