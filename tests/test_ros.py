@@ -739,7 +739,7 @@ def test_a_continuous_mission_flown_through_the_node_ends_as_in_process(
     )
     assert reference.outcome == outcome  # the scenario's thesis outcome, in process
     node, plans = _started(start_node, listeners, f"_mission:={mission_name}", "_frame_id:=map")
-    link = RosNodeLink(load_ros(), f"/{node.name}", "map", timeout_s=TIMEOUT)
+    link = RosNodeLink(load_ros(), f"/{node.name}", "map", timeout_s=TIMEOUT, budget_s=120.0)
     try:
         sim = BridgedSimulation(mission, link)
         log = sim.run()
@@ -798,3 +798,17 @@ def test_ros_sim_flies_the_nodes_mission_from_the_command_line(
     assert missing.returncode == 2, missing.stderr
     assert "no mission adapter node /nobody_here" in missing.stderr
     assert "Traceback" not in missing.stderr + wrong.stderr
+
+
+def test_the_simulated_vehicles_link_gives_up_in_time(rospy_client: Any) -> None:
+    """Every wait of RosNodeLink ends: at its timeout, or at the run's budget."""
+    from auvplan.ros.sim_bridge import BridgeError
+    from auvplan.ros.wiring import RosNodeLink, load_ros
+
+    for kw, words in (
+        ({"timeout_s": 0.5}, "no answer from /nobody_1 in 0.5 s: the node subscribed to"),
+        ({"timeout_s": 20.0, "budget_s": 0.5}, "the run used up its 0.5 s on /nobody_2"),
+    ):
+        with pytest.raises(BridgeError) as info:  # the budget's message, not the timeout's
+            RosNodeLink(load_ros(), f"/nobody_{1 if 'budget_s' not in kw else 2}", "map", **kw)
+        assert words in str(info.value)

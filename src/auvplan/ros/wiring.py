@@ -373,17 +373,26 @@ class RosNodeLink:
     left zero, the node ignores it), ``~perception`` and ``~faults`` out; ``~plan`` and
     ``~status`` in; ``~replan`` called. `node` is the node's name (``/auvplan_adapter``),
     `frame_id` its ``~frame_id``. rospy must be initialised (``rospy.init_node``) by the
-    caller. Every wait ends within `timeout_s` with a BridgeError saying what it waited for.
+    caller. Every wait ends within `timeout_s` with a BridgeError saying what it waited for,
+    and with `budget_s` (None: no bound) all of them end once the link is that old, so a
+    whole run is bounded too.
 
     settle: the node's ``~status`` counts, per input topic, the messages it took; the link
     waits for a status that counts every message it sent (a perception or fault brings one
     out at once, after any replan it caused; poses within about a second)."""
 
     def __init__(
-        self, ros: Ros, node: str, frame_id: str, timeout_s: float = LINK_TIMEOUT_S
+        self,
+        ros: Ros,
+        node: str,
+        frame_id: str,
+        timeout_s: float = LINK_TIMEOUT_S,
+        budget_s: float | None = None,
     ) -> None:
         rp = ros.rospy
         self.ros, self.rospy, self.timeout_s = ros, rp, timeout_s
+        self._end = None if budget_s is None else time.monotonic() + budget_s
+        self.budget_s = budget_s
         self._frame_id = frame_id
         self.node = node.rstrip("/")
         self._cond = threading.Condition()
@@ -424,13 +433,23 @@ class RosNodeLink:
             self.status = status
             self._cond.notify_all()
 
-    def _wait(self, done: Callable[[], bool], what: str) -> None:
+    def _deadline(self) -> float:
+        """When the wait starting now must end: `timeout_s` from now, or the budget's end."""
         deadline = time.monotonic() + self.timeout_s
+        return deadline if self._end is None else min(deadline, self._end)
+
+    def _late(self, what: str) -> BridgeError:
+        if self._end is not None and time.monotonic() >= self._end:
+            return BridgeError(f"the run used up its {self.budget_s} s on {self.node}: {what}")
+        return BridgeError(f"no answer from {self.node} in {self.timeout_s} s: {what}")
+
+    def _wait(self, done: Callable[[], bool], what: str) -> None:
+        deadline = self._deadline()
         with self._cond:
             while not done():
                 left = deadline - time.monotonic()
                 if left <= 0 or self.rospy.is_shutdown():
-                    raise BridgeError(f"no answer from {self.node} in {self.timeout_s} s: {what}")
+                    raise self._late(what)
                 self._cond.wait(min(left, 0.05))
 
     # ------------------------------------------------------------------ out
@@ -488,10 +507,11 @@ class RosNodeLink:
 
         t = threading.Thread(target=call, daemon=True)  # a service call has no timeout
         t.start()
-        t.join(self.timeout_s)
-        if t.is_alive() or "error" in box:
-            why = box.get("error", f"no answer in {self.timeout_s} s")
-            raise BridgeError(f"{self.node}/replan failed: {why}")
+        t.join(max(0.0, self._deadline() - time.monotonic()))
+        if t.is_alive():
+            raise self._late("the ~replan service's answer")
+        if "error" in box:
+            raise BridgeError(f"{self.node}/replan failed: {box['error']}")
         m = _PLAN_SEQ.match(box["answer"].message)
         if m is None:  # an emergency surface ordered earlier: the plan in force
             self._wait(lambda: self.status is not None, "~status")
