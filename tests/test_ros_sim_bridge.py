@@ -42,6 +42,7 @@ def _bridged(mission: Mission, frame_id: str = "map") -> tuple[RunLog, BridgedSi
         ("pipeline-obstacle", "map_ned"),
         ("pipeline-camera-loss", "map"),
         ("pipeline-thruster-fails", "map"),  # the speed factor reaches the node
+        ("pipeline-turbid", "odom_ned"),  # turbid water: the sonar takes over
     ],
 )
 def test_a_mission_flown_with_the_nodes_plans_is_the_in_process_run(
