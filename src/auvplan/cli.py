@@ -119,6 +119,16 @@ Rosbag2Option = Annotated[
 Rosbag1Option = Annotated[
     Path | None, typer.Option("--rosbag1", metavar="FILE", help="Write the run as a ROS 1 bag.")
 ]
+SeedOption = Annotated[
+    int | None,
+    typer.Option("--seed", min=0, help="Random seed (default: the mission file's seed)."),
+]
+JsonOption = Annotated[
+    bool, typer.Option("--json", help="Print the run log as one JSON object, nothing else.")
+]
+QuietOption = Annotated[
+    bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")
+]
 
 
 class Dynamics(StrEnum):
@@ -141,10 +151,7 @@ def run(
     no_replan: Annotated[
         bool, typer.Option("--no-replan", help="Run without the mission adapter's replanner.")
     ] = False,
-    seed: Annotated[
-        int | None,
-        typer.Option("--seed", min=0, help="Random seed (default: the mission file's seed)."),
-    ] = None,
+    seed: SeedOption = None,
     dynamics: Annotated[
         Dynamics | None,
         typer.Option(
@@ -169,12 +176,8 @@ def run(
             help="Write the interactive report (one self-contained HTML page) to FILE.",
         ),
     ] = None,
-    json_output: Annotated[
-        bool, typer.Option("--json", help="Print the run log as one JSON object, nothing else.")
-    ] = False,
-    quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")
-    ] = False,
+    json_output: JsonOption = False,
+    quiet: QuietOption = False,
     mcap: McapOption = None,
     live: Annotated[
         bool,
@@ -709,30 +712,23 @@ def ros_sim(
     node: Annotated[
         str, typer.Option("--node", help="The mission adapter node's name.")
     ] = "/auvplan_adapter",
-    seed: Annotated[
-        int | None,
-        typer.Option("--seed", min=0, help="Random seed (default: the mission file's seed)."),
-    ] = None,
+    seed: SeedOption = None,
     timeout: Annotated[
         float,
         typer.Option(
             "--timeout", min=0.1, max=3600.0, help="Seconds to wait for each answer of the node."
         ),
     ] = 20.0,
-    json_output: Annotated[
-        bool, typer.Option("--json", help="Print the run log as one JSON object, nothing else.")
-    ] = False,
-    quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="Print nothing but errors (and --json).")
-    ] = False,
+    json_output: JsonOption = False,
+    quiet: QuietOption = False,
 ) -> None:
     """Fly a pipeline mission with the continuous simulator against a running
     `auvplan ros-adapter` node, closed loop over its topics (poses and perceptions in
     metres, faults; the node's plans), and report how it went, as `run` does.
 
-    The node's ~frame_id must be metric (e.g. _frame_id:=map). Exit code: 0 completed,
-    1 aborted or failed, 2 ROS, the master or the node missing, or a user error. The
-    reference is docs/ros.md.
+    The node's ~frame_id must be metric (e.g. _frame_id:=map). The exit code is 0 when
+    the mission completed, 1 when it was aborted or failed, and 2 when ROS, the master or
+    the node is missing, or on a user error. The reference is docs/ros.md.
     """
     with user_errors():
         from auvplan.ros.lifecycle import fly_mission
