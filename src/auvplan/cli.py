@@ -722,13 +722,15 @@ def ros_sim(
     json_output: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
-    """Fly a pipeline mission with the continuous simulator against a running
-    `auvplan ros-adapter` node, closed loop over its topics (poses and perceptions in
-    metres, faults; the node's plans), and report how it went, as `run` does.
+    """Fly a pipeline mission with the continuous simulator against a
+    running `auvplan ros-adapter` node, closed loop over its topics
+    (poses and perceptions in metres, faults; the node's plans), and
+    report how it went, as `run` does.
 
-    The node's ~frame_id must be metric (e.g. _frame_id:=map). The exit code is 0 when
-    the mission completed, 1 when it was aborted or failed, and 2 when ROS, the master or
-    the node is missing, or on a user error. The reference is docs/ros.md.
+    The node's ~frame_id must be metric (e.g. _frame_id:=map). The exit
+    code is 0 when the mission completed, 1 when it was aborted or
+    failed, and 2 when ROS, the master or the node is missing, or on a
+    user error. The reference is docs/ros.md.
     """
     with user_errors():
         from auvplan.ros.lifecycle import fly_mission
