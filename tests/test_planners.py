@@ -534,3 +534,71 @@ def test_property_policy_iteration_is_greedy_for_its_own_values(
     Q = mdp.q_values(res.V)
     chosen = Q[np.arange(mdp.n_states), res.policy]
     assert (chosen >= Q.max(axis=1) - 1e-9).all()
+
+
+def _phased(seed: int, sizes: tuple[int, ...], K: int = 3, gamma: float = 0.95) -> TabularMDP:
+    """A random model whose states come in blocks of `sizes`, each block moving only within
+    itself or to later blocks (a model of phases done in order), with an absorbing last
+    state."""
+    rng = np.random.default_rng(seed)
+    S, A = sum(sizes) + 1, 4
+    starts = np.cumsum((0, *sizes))[:-1]
+    lo = np.repeat(starts, sizes)
+    ns = np.empty((S, A, K), dtype=np.int64)
+    for s in range(S - 1):
+        ns[s] = rng.integers(lo[s], S, size=(A, K))
+    ns[-1] = S - 1
+    pr = rng.dirichlet(np.ones(K), size=(S, A))
+    rw = rng.normal(size=(S, A))
+    rw[-1] = 0.0
+    terminal = np.zeros(S, dtype=bool)
+    terminal[-1] = True
+    return TabularMDP(ns, pr, rw, gamma, terminal)
+
+
+def test_value_iteration_by_blocks_is_within_epsilon_of_policy_iteration() -> None:
+    mdp = _phased(5, (60, 80, 50))
+    blocks = np.array([0, 60, 140, 190])
+    ref = policy_iteration(mdp)
+    res = value_iteration(mdp, epsilon=EPS, blocks=blocks)
+    assert res.converged
+    assert np.max(np.abs(res.V - ref.V)) < EPS
+    v_pi = policy_evaluation(mdp, res.policy)
+    assert np.all(v_pi >= ref.V - 2 * EPS)
+
+
+def test_value_iteration_by_blocks_warm_start_after_a_change_in_the_first_block() -> None:
+    """Rewards change in the first block only: the later blocks' warm values are final and
+    stay within epsilon of themselves, and block 0 converges to the new optimum."""
+    sizes = (300, 300, 300)
+    mdp = _phased(6, sizes)
+    blocks = np.array([0, 300, 600, 900])
+    V_old = value_iteration(mdp, epsilon=EPS).V
+    rw = mdp.reward.copy()
+    rw[:300] += np.random.default_rng(7).normal(scale=0.5, size=(300, mdp.n_actions))
+    changed = TabularMDP(mdp.next_state, mdp.prob, rw, mdp.gamma, mdp.terminal_mask)
+    plain = value_iteration(changed, epsilon=EPS, V0=V_old)
+    by_blocks = value_iteration(changed, epsilon=EPS, V0=V_old, blocks=blocks)
+    ref = policy_iteration(changed)
+    assert np.max(np.abs(by_blocks.V - ref.V)) < EPS
+    assert np.max(np.abs(plain.V - ref.V)) < EPS
+    assert by_blocks.bellman_residual < EPS * (1 - mdp.gamma)
+    assert np.max(np.abs(by_blocks.V[300:] - V_old[300:])) < EPS
+    assert np.max(np.abs(by_blocks.V[:300] - V_old[:300])) > 0.1  # block 0 did change
+
+
+@pytest.mark.parametrize(
+    ("blocks", "kwargs", "fragment"),
+    [
+        ([0, 100, 60], {}, "increase strictly"),
+        ([5, 60], {}, "start at 0"),
+        ([0, 100], {}, "in an earlier block"),
+        ([0.0, 60.0], {}, "integer"),
+        ([0, 60], {"variant": "gauss-seidel"}, "jacobi"),
+        ([0, 60], {"parallel": True}, "jacobi"),
+    ],
+)
+def test_value_iteration_blocks_are_checked(blocks: Any, kwargs: Any, fragment: str) -> None:
+    mdp = _phased(8, (60, 80, 50))
+    with pytest.raises(MDPError, match=fragment):
+        value_iteration(mdp, blocks=np.array(blocks), **kwargs)

@@ -90,6 +90,7 @@ def solve(
     progress: Callable[[int], None] | None = None,
     time_limit_s: float | None = None,
     heuristic: NDArray[np.float64] | None = None,
+    blocks: NDArray[np.int64] | None = None,
 ) -> Solution:
     """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`);
     `progress` receives the steps done by a learner (planners ignore it); `time_limit_s`
@@ -98,7 +99,11 @@ def solve(
     The goal-directed planners (``lrtdp``, ``lao_star``) solve from `start` with the
     admissible `heuristic` (adapter/heuristic.py); their policy is -1 on the states they
     never reached. Without a heuristic (the whale MDP, whose policy is needed on every
-    state) they are replaced by value iteration with symmetric Gauss-Seidel sweeps."""
+    state) they are replaced by value iteration with symmetric Gauss-Seidel sweeps.
+
+    `blocks` (the pipeline MDP's boxes, PipelineMDP.block_starts) lets ``value_iteration``
+    solve the model block by block from the last before its sweeps of every state
+    (mdp.value_iteration's `blocks`: the same stopping rule and bound)."""
     alg, t = spec.algorithm, time_limit_s
     if alg in GOAL_DIRECTED and heuristic is not None:
         if alg == "lrtdp":
@@ -107,7 +112,7 @@ def solve(
             g = lao_star(mdp, start, heuristic, epsilon=spec.epsilon, time_limit_s=t)
         return Solution(g.policy, g.V, g.iterations, g.stopped_by == TIME_LIMIT)
     if alg in ("value_iteration", "gauss_seidel", *GOAL_DIRECTED):
-        kw: dict[str, Any] = {"V0": V0}
+        kw: dict[str, Any] = {"V0": V0, "blocks": blocks}
         if alg != "value_iteration":  # symmetric sweeps, warm or from a lower bound of V*
             start_v = V0 if alg == "gauss_seidel" and V0 is not None else GS_START
             kw = {"variant": "symmetric-gauss-seidel", "V0": start_v}
@@ -253,7 +258,10 @@ class MissionAdapter:
             K = pm.mdp.next_state.shape[2]
             h = pipeline_heuristic(pm, cache.rewards, cache.energy, K)
         left = self._time_left(t0)
-        sol = solve(pm.mdp, self.spec, s0, seed, warm, self._progress(), left, heuristic=h)
+        blocks = pm.block_starts
+        sol = solve(
+            pm.mdp, self.spec, s0, seed, warm, self._progress(), left, heuristic=h, blocks=blocks
+        )
         self._calls += 1
         self._warm, self._warm_key = sol.V, cache.key
         return self._pipeline_result(pm, sol, s0, model, vehicle, sensor, region, cause, step, t0)

@@ -180,6 +180,13 @@ class PipelineMDP:
     def done(self) -> int:
         return self.mdp.n_states - 1
 
+    @property
+    def block_starts(self) -> NDArray[np.int64]:
+        """The first state of each box, then the `done` state: blocks no transition leaves
+        for an earlier one (a phase moves on only to the next box, and `done` absorbs), so
+        value iteration may solve them from the last (mdp.value_iteration's `blocks`)."""
+        return np.array([b.offset for b in self.boxes] + [self.done], dtype=np.int64)
+
     def encode(self, phase: int, cell: Cell, heading: int) -> int:
         """The state of (phase, cell, heading): in the first of the phase's boxes that holds
         the cell (the approach's pieces overlap; the vehicle starts in the first)."""

@@ -295,6 +295,33 @@ def vi_jacobi_fast(ns, pr, rw, gamma, V, threshold, max_iter):
     return cur, it, delta
 
 
+@njit(cache=True, fastmath=_FM)
+def vi_sgs_range(ns, pr, rw, gamma, V, s0, s1, threshold, max_iter, first_sweep):
+    """Symmetric Gauss-Seidel sweeps (:func:`vi_gauss_seidel_fast`'s backups in place,
+    alternately forward and backward, the direction of sweep number ``first_sweep`` first)
+    over the states [s0, s1) only, every other value held (the block's successors outside
+    it are final), until the block's largest change < threshold. Returns (V, sweeps, last
+    change)."""
+    A = ns.shape[1]
+    K = ns.shape[2]
+    cur = V.copy()
+    delta = 0.0
+    it = 0
+    n = s1 - s0
+    while it < max_iter:
+        backward = (first_sweep + it) % 2 == 1
+        it += 1
+        delta = 0.0
+        for i in range(n):
+            s = s1 - 1 - i if backward else s0 + i
+            b = _gen_best(ns, pr, rw, gamma, cur, s, A, K)
+            delta = max(delta, abs(b - cur[s]))
+            cur[s] = b
+        if delta < threshold:
+            break
+    return cur, it, delta
+
+
 #: States per parallel work item (a multiple of 2; 4096 states = 32 KiB of V).
 PARALLEL_BLOCK = 4096
 

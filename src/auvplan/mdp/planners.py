@@ -353,6 +353,7 @@ def value_iteration(
     parallel: bool = False,
     *,
     time_limit_s: float | None = None,
+    blocks: ArrayLike | None = None,
 ) -> PlanningResult:
     """Value iteration: repeated Bellman optimality backups (thesis eq. 3.6),
 
@@ -403,6 +404,20 @@ def value_iteration(
         with Gauss-Seidel sweeps this is usually the fastest cold start, see
         docs/performance.md).
     parallel : run Jacobi sweeps on all of numba's threads.
+    blocks : None, or the first state of each block of an ordered partition of the states
+        into index ranges [b_i, b_{i+1}) (b_0 = 0, increasing) such that no state moves
+        to an earlier block: T(s, a, s') > 0 only for s' >= b_i when s >= b_i (a model
+        of phases done in order; MDPError names a state that breaks it). For
+        ``variant="jacobi"`` (not parallel) only. The blocks are then solved first, one at
+        a time from the last, each by symmetric Gauss-Seidel sweeps over its own states
+        (the later blocks' values held: they are final) until its change is below the
+        threshold (topological value iteration's order, Dai & Goldsmith 2007, on the
+        blocks given); from those values the Jacobi sweeps above run with their stopping
+        rule, which alone decides when to stop, so the bounds above hold as they are (it
+        usually stops after one sweep). A warm start whose change lies in one block then
+        costs sweeps of that block, not of the whole model. ``iterations`` counts the
+        block pass in sweeps of every state (its state backups / S, rounded up) plus the
+        Jacobi sweeps.
     time_limit_s : wall-clock limit of the call in seconds, or None (no limit). With a
         limit the sweeps run in chunks (see :mod:`auvplan.mdp._budget`), each started from
         the last chunk's V, so a run that converges within the limit returns exactly what an
@@ -437,7 +452,18 @@ def value_iteration(
     threshold = eps * (1.0 - gamma) / gamma if gamma < 1.0 else eps
     run = _vi_kernel(mdp, variant, bool(parallel))
     first = budget.first_chunk(_sweep_guess(mdp))
+    block_work = 0
+    if blocks is not None:
+        if variant != "jacobi" or parallel:
+            raise MDPError(
+                "blocks are for variant='jacobi' without parallel=True, "
+                f"got variant={variant!r}, parallel={parallel!r}"
+            )
+        v0, block_work = _solve_blocks(
+            mdp, _check_blocks(mdp, blocks), v0, threshold, n_max, budget
+        )
     V, it, delta, why = _iterate_values(run, v0, threshold, n_max, budget, first)
+    it += -(-block_work // mdp.n_states)  # the block pass in sweeps of every state
     if gamma >= 1.0 and why == MAX_ITER:
         _check_divergence(mdp, run, V, it)
     Q, policy, residual = _greedy_q(mdp, V)
@@ -453,6 +479,60 @@ def value_iteration(
         algorithm=f"value_iteration[{name}]",
         stopped_by=why,
     )
+
+
+def _check_blocks(mdp: TabularMDP, blocks: ArrayLike) -> NDArray[np.int64]:
+    """The block starts of value_iteration's `blocks`, checked: integers, b_0 = 0, strictly
+    increasing below S, and no successor (probability > 0) in an earlier block."""
+    b = np.asarray(blocks)
+    S = mdp.n_states
+    if b.ndim != 1 or len(b) == 0 or not np.issubdtype(b.dtype, np.integer):
+        raise MDPError(f"blocks must be a 1-D array of integer state indices, got {blocks!r}")
+    starts = b.astype(np.int64)
+    if starts[0] != 0 or np.any(np.diff(starts) <= 0) or starts[-1] >= S:
+        raise MDPError(
+            f"blocks must start at 0 and increase strictly below n_states = {S}, got {blocks!r}"
+        )
+    lo = np.repeat(starts, np.diff(np.append(starts, S)))
+    back = (mdp.next_state < lo[:, None, None]) & (mdp.prob > 0.0)
+    if back.any():
+        s, a, _ = np.argwhere(back)[0]
+        raise MDPError(
+            f"blocks: state {s} (block from {lo[s]}) moves under action {a} to state "
+            f"{mdp.next_state[s, a].min()}, in an earlier block"
+        )
+    return starts
+
+
+def _solve_blocks(
+    mdp: TabularMDP,
+    starts: NDArray[np.int64],
+    v0: NDArray[np.float64],
+    threshold: float,
+    n_max: int,
+    budget: Budget,
+) -> tuple[NDArray[np.float64], int]:
+    """value_iteration's block pass: symmetric Gauss-Seidel sweeps over each block alone,
+    the last block first, until its change < threshold (or the budget ends). Returns
+    (V, state backups made)."""
+    gamma = mdp.gamma
+    ns = _unsigned(mdp.next_state)
+    rw = np.ascontiguousarray(mdp.effective_reward)
+    pr = np.ascontiguousarray(mdp.prob)
+    ends = np.append(starts[1:], mdp.n_states)
+    V, sweeps = v0, 0
+    for lo, hi in zip(starts[::-1].tolist(), ends[::-1].tolist(), strict=True):
+
+        def run(
+            V: NDArray[np.float64], th: float, n: int, first: int, lo: int = lo, hi: int = hi
+        ) -> tuple[Any, Any, Any]:
+            return _kernels.vi_sgs_range(ns, pr, rw, gamma, V, lo, hi, th, n, first)
+
+        V, it, _, why = _iterate_values(run, V, threshold, n_max, budget)
+        sweeps += it * (hi - lo)
+        if why == TIME_LIMIT:
+            break
+    return V, sweeps
 
 
 def _check_divergence(mdp: TabularMDP, run: VIKernel, V: NDArray[np.float64], it: int) -> None:
