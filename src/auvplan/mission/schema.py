@@ -177,6 +177,27 @@ class EnergySpec(_Strict):
     step_seconds: Real = Field(default=10.0, gt=0.0, le=3600.0, description="s; in (0, 3600]")
 
 
+class NavigationSpec(_Strict):
+    """Continuous mode: the noise of the navigation fixes the executive, the adapter and the
+    current observer see (docs/missions.md, "Navigation"); the truth stays exact."""
+
+    position_noise_m: Real = Field(
+        default=0.0, ge=0.0, le=100.0, description="σ of the east and north fixes, m; in [0, 100]"
+    )
+    depth_noise_m: Real = Field(
+        default=0.0, ge=0.0, le=100.0, description="σ of the depth fix, m; in [0, 100]"
+    )
+    heading_noise_deg: Real = Field(
+        default=0.0, ge=0.0, le=180.0, description="σ of the heading fix, degrees; in [0, 180]"
+    )
+    seed: Int | None = Field(
+        default=None,
+        ge=0,
+        le=2**32 - 1,
+        description="seed of the noise, an int in [0, 2**32 - 1]; null: the mission's seed + 7919",
+    )
+
+
 class VehicleSpec(_Strict):
     battery_wh: Real = Field(
         default=1500.0, gt=0.0, le=1e6, description="capacity, Wh; in (0, 1e6]"
@@ -200,6 +221,10 @@ class VehicleSpec(_Strict):
         default=None,
         description="continuous mode: the controllers' gains (ControllersSpec, "
         "docs/dynamics.md); null: the tuned defaults",
+    )
+    navigation: NavigationSpec = Field(
+        default_factory=NavigationSpec,
+        description="continuous mode: Gaussian noise of the navigation fixes; none by default",
     )
 
 

@@ -6,7 +6,8 @@ A fix is the true pose plus independent Gaussian noise,
 
 with wrap(a) = π - ((π - a) mod 2π) into (-π, π] (the dynamics' yaw range), the noise
 drawn from a numpy Generator seeded once (same seed, same fixes); σ = 0 on an axis reports
-it exactly (the pressure sensor's depth is far better than the horizontal fix). The
+it exactly (the pressure sensor's depth is far better than the horizontal fix; with
+σ_ψ = 0 a yaw already in (-π, π] is returned bit for bit, not re-wrapped). The
 positions are in metres on the local frame, the yaw in radians (world/frames.py).
 """
 
@@ -61,5 +62,7 @@ class Navigation:
         p = np.asarray(position, dtype=np.float64)
         e = self.rng.standard_normal(4)
         q = p + self.sigma_xyz_m * e[:3]
-        y = math.pi - (math.pi - (yaw + self.sigma_yaw_rad * e[3])) % (2 * math.pi)
+        y = yaw + self.sigma_yaw_rad * e[3]
+        if self.sigma_yaw_rad > 0.0 or not -math.pi < yaw <= math.pi:
+            y = math.pi - (math.pi - y) % (2 * math.pi)  # else exact: wrap(ψ) may round ψ
         return NavFix((float(q[0]), float(q[1]), float(q[2])), float(y), float(t))

@@ -65,9 +65,18 @@ vehicle is put back where it was, at rest (its thrusters' energy for the period 
 paid), and the step reports ``blocked`` (the executive marks the cell aimed at as blocked,
 as in the grid world). So no state of the trajectory lies inside an obstacle.
 
-After the step the vehicle's cell is the map cell containing its position, its heading
-the compass heading nearest its yaw (``heading_of_yaw``), and the battery pays the
-electrical energy the model integrated over the step, E = ∫P dt (never below 0).
+Navigation. At the end of every step the vehicle's navigation (auvplan.sensors.Navigation,
+``vehicle.navigation``: σ of the east/north fix, of the depth fix and of the heading, and a
+seed, by default the mission's seed + 7919) fixes the pose, the truth plus seeded Gaussian
+noise (none by default: the fix is then the true pose, bit for bit). Everything the
+executive and the adapter see comes from the fixes: the vehicle's cell is the map cell
+containing the fixed position, its heading the compass heading nearest the fixed yaw
+(``heading_of_yaw``), the status monitor's along- and cross-track and yaw error are those
+of the fixes at the step's start and end, and the current observer takes the fixes. The
+truth stays exact: the model, the contact rule (with its own true cell, ``true_cell``),
+the sensors' geometry and the run log's trajectory samples. The controllers fly on the
+true state, as on a navigation filter's smoothed estimate. The battery pays the electrical
+energy the model integrated over the step, E = ∫P dt (never below 0).
 
 What the status monitor gets (``StepOutcome``)
 ---------------------------------------------
@@ -81,9 +90,8 @@ i.e. the vehicle ended within half a cell of the line, its progress did not stal
 than half a cell short of the target, and it faces the planned heading; otherwise the
 step is a deviation.
 
-The current felt. The vehicle's navigation (auvplan.sensors.Navigation, seeded from the
-mission's seed; exact fixes, σ = 0, as no mission key sets its noise yet) fixes the
-position at the end of each step; its through-water velocity over the step is what its
+The current felt. The navigation fixes the position at the end of each step; its
+through-water velocity over the step is what its
 dynamics model predicts (here the truth's velocity relative to the water, as a DVL's water
 track would measure it). The current observer (world/current_observer.py) takes each fix
 with the mean through-water velocity, and its raw sample of the step, the current c (m/s)
@@ -95,7 +103,9 @@ along the dominant axis a of c,
 
 the grid's push probability whose mean drift, strength · s / Δt, is the speed felt
 (ocean.strength_to_speed's rule inverted); below FELT_STRENGTH (0.2: 0.1 m/s at the
-defaults, above the observer's noise) the water counts as still. The sample is credited
+defaults, above the observer's noise) the water counts as still, and so it does when |c_a|
+is within FELT_SIGMAS (3) standard deviations of the sample's navigation noise on that
+axis, σ_c = √2 σ_a / Δt (two fixes of σ_a over Δt; 0 with exact fixes). The sample is credited
 to the cell the step started from, as the grid credits a push.
 """
 
@@ -118,7 +128,7 @@ from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import PlannedStep
 from auvplan.mission.schema import CurrentSpec
 from auvplan.ocean import BoxCurrent, FieldSum, box_current
-from auvplan.sensors import Navigation
+from auvplan.sensors import NavFix, Navigation
 from auvplan.sim.stepper import FiredEvent, StepOutcome
 from auvplan.vehicle import EnergyModel, VehicleState
 from auvplan.world.current_observer import BelievedCurrentField, CurrentObserver
@@ -142,17 +152,26 @@ STALL_TOLERANCE = 0.5  # cells: ending more than half a cell short of the target
 HEADING_TOLERANCE_RAD = math.pi / 4  # the nearest compass heading is the planned one
 FELT_STRENGTH = 0.2  # below this grid strength (0.1 m/s at 5 m / 10 s) the water is still
 SAMPLE_EVERY_S = 1.0  # the run log's trajectory: one sample a second
+NAVIGATION_SEED_OFFSET = 7919  # the navigation noise's seed: the mission's seed + this
+FELT_SIGMAS = 3.0  # a current sample within 3 σ of the navigation noise is not felt
+OBSERVER_SIGMA_M = 0.05  # the current observer's least σ of a fix (m), exact fixes too
 
 
 def felt_push(
-    current_mps: tuple[float, float, float], cell_size_m: float, step_seconds: float
+    current_mps: tuple[float, float, float],
+    cell_size_m: float,
+    step_seconds: float,
+    fix_sigma_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> tuple[Cell | None, float]:
     """The grid belief of a current felt over a step (module docstring): (pushed, strength)
     with strength = min(1, |c_a| · Δt / s) along the dominant axis a and pushed the unit
-    vector sign(c_a) e_a; (None, 0) below FELT_STRENGTH."""
+    vector sign(c_a) e_a; (None, 0) below FELT_STRENGTH, or when |c_a| is within
+    FELT_SIGMAS standard deviations of the sample's navigation noise on that axis,
+    σ_c = √2 · σ_a / Δt (the difference of two fixes of σ_a, `fix_sigma_m`, over Δt)."""
     a = max(range(3), key=lambda i: abs(current_mps[i]))
     strength = min(1.0, abs(current_mps[a]) * step_seconds / cell_size_m)
-    if strength < FELT_STRENGTH:
+    noise_mps = math.sqrt(2.0) * fix_sigma_m[a] / step_seconds
+    if strength < FELT_STRENGTH or abs(current_mps[a]) <= FELT_SIGMAS * noise_mps:
         return None, 0.0
     d = [0, 0, 0]
     d[a] = 1 if current_mps[a] > 0 else -1
@@ -215,6 +234,8 @@ class ContinuousStepper:
     samples: list[dict[str, Any]] = field(default_factory=list)
     _health: tuple[tuple[float, ...] | None, tuple[float, ...] | None] = (None, None)
     leg: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
+    true_cell: Cell = (0, 0, 0)
+    fix: NavFix | None = None
 
     @classmethod
     def for_mission(
@@ -240,7 +261,11 @@ class ContinuousStepper:
                     frame.cell_size_m, energy.step_seconds, spec.world.units, base, "world.ocean"
                 ).fields
             )
-        nav = Navigation(rng=spec.seed + 7919)
+        nspec = spec.vehicle.navigation
+        sig = (nspec.position_noise_m, nspec.position_noise_m, nspec.depth_noise_m)
+        seed = spec.seed + NAVIGATION_SEED_OFFSET if nspec.seed is None else nspec.seed
+        nav = Navigation(sig, math.radians(nspec.heading_noise_deg), rng=seed)
+        observer_sigma = tuple(max(OBSERVER_SIGMA_M, float(v)) for v in sig)
         stepper = cls(
             mission,
             mission.new_truth(),
@@ -250,10 +275,12 @@ class ContinuousStepper:
             Autopilot(dyn, ctl),
             FieldSum(tuple(fields)),
             nav,
-            CurrentObserver(sigma_position_m=0.05, sigma_model_mps=0.01),
+            CurrentObserver(sigma_position_m=observer_sigma, sigma_model_mps=0.01),
             BelievedCurrentField(frame),
         )
         p = model.nav()
+        c0 = frame.containing_cell(np.array([p.x, p.y, p.z]))
+        stepper.true_cell = (int(c0[0]), int(c0[1]), int(c0[2]))
         stepper._fix(p, 0.0, (0.0, 0.0, 0.0))
         stepper._sample(p)
         return stepper
@@ -335,14 +362,19 @@ class ContinuousStepper:
         nav0 = self.model.nav()
         self.leg = ((nav0.x, nav0.y, nav0.z), (tx, ty, tz))  # the samples' xte is from it
         seconds = self.energy.step_seconds / (vehicle.speed_factor if slow else 1.0)
+        start = self.fix  # the status monitor judges the step on the navigation fixes
+        assert start is not None
         flight = self.advance(vehicle, law, math.ceil(seconds / period - 1e-9), step)
-        start, end = flight.start, flight.end
-        energy_wh, cell = flight.energy_wh, flight.cell
+        end = self.fix
+        assert end is not None
+        energy_wh, cell = flight.energy_wh, vehicle.cell
         blocked, blocked_cell = flight.blocked_cell is not None, flight.blocked_cell
         duration, felt = flight.duration_s, flight.felt
-        pushed, strength = felt_push(felt, s, self.energy.step_seconds)
-        along, cross, planned = _track(start, (tx, ty, tz), end)
-        yaw_err = abs(wrap_angle(end.psi - yaw_t))
+        sigma = self.navigation.sigma_xyz_m
+        noise = (float(sigma[0]), float(sigma[1]), float(sigma[2]))
+        pushed, strength = felt_push(felt, s, self.energy.step_seconds, noise)
+        along, cross, planned = _track(start.position, (tx, ty, tz), end.position)
+        yaw_err = abs(wrap_angle(end.yaw - yaw_t))
         reached = (
             abs(cross) <= CROSS_TRACK_TOLERANCE * s
             and along >= planned - STALL_TOLERANCE * s
@@ -391,7 +423,7 @@ class ContinuousStepper:
         t0 = m.time_s
         through = [0.0, 0.0, 0.0]
         blocked_cell: Cell | None = None
-        cell = vehicle.cell
+        cell = self.true_cell
         cells = [cell]
         for k in range(periods):
             nav = m.nav()
@@ -425,10 +457,13 @@ class ContinuousStepper:
         end = m.nav()
         duration = m.time_s - t0
         energy_wh = max(0.0, m.energy_wh - e0)
-        vehicle.cell = cell
-        vehicle.heading = int(heading_of_yaw(end.psi))
-        vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy_wh)
+        self.true_cell = cell
         felt = self._fix(end, m.time_s, tuple(v / duration for v in through))
+        assert self.fix is not None
+        fixed = self.frame.containing_cell(np.asarray(self.fix.position))
+        vehicle.cell = (int(fixed[0]), int(fixed[1]), int(fixed[2]))
+        vehicle.heading = int(heading_of_yaw(self.fix.yaw))
+        vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy_wh)
         return Flight(start, end, tuple(cells), blocked_cell, energy_wh, duration, felt)
 
     def _law(
@@ -471,6 +506,7 @@ class ContinuousStepper:
         """A navigation fix into the current observer and the per-cell belief; the step's
         raw current sample (m/s), zero for the first fix."""
         fix = self.navigation.measure((nav.x, nav.y, nav.z), nav.psi, t)
+        self.fix = fix
         est = self.observer.update(fix.position, through_water, t)
         if est.sample is None:
             return (0.0, 0.0, 0.0)
@@ -520,13 +556,17 @@ def _cross_track(
     return float(np.linalg.norm(pa - float(pa @ u) * u))
 
 
-def _track(start: Nav, target: tuple[float, float, float], end: Nav) -> tuple[float, float, float]:
+def _track(
+    start: tuple[float, float, float],
+    target: tuple[float, float, float],
+    end: tuple[float, float, float],
+) -> tuple[float, float, float]:
     """(along-track progress, cross-track error, planned length) of the end point on the
     segment from the start point to the target, in metres (3D; on a zero-length segment
     the progress is 0 and the error the distance from the start)."""
-    p0 = np.array([start.x, start.y, start.z])
+    p0 = np.asarray(start, dtype=np.float64)
     p1 = np.asarray(target, dtype=np.float64)
-    p = np.array([end.x, end.y, end.z])
+    p = np.asarray(end, dtype=np.float64)
     seg = p1 - p0
     length = float(np.linalg.norm(seg))
     if length < 1e-9:
