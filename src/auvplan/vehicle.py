@@ -100,6 +100,11 @@ class VehicleState:
     nominal one (``visibility_changes``)."""
     failure_notes: dict[str, str] = field(default_factory=dict)
     """Why a capability failed, where an event knows more than its name."""
+    sensor_pose_m: tuple[float, float, float, float] | None = None
+    """Continuous mode: the pose (x, y, z m, yaw rad) the sensors looked from at the end
+    of the last step, the true one (a sensor measures what lies around the vehicle,
+    whatever its navigation believes); None on the grid, where the sensors work on
+    cells."""
 
     @property
     def heading_name(self) -> str:

@@ -202,20 +202,43 @@ class PipelineView:
     segment (projection u = clip(((p - a)·(b - a))_h / |b - a|_h², 0, 1), q = a + u (b - a));
     the pipeline is seen when
 
-        |p - q|_h <= lateral_range_m   and   0 <= q_z - p_z <= k · max_altitude_m,
+        |p - q|_h <= lateral_range_m   and   min_altitude_m <= q_z - p_z <= k · max_altitude_m,
 
     i.e. within the image's lateral reach and below the vehicle within the camera's range
-    scaled by the visibility factor k. The thesis's camera images the pipeline up to two
-    cells to either side: lateral_range_m = 2·cell_size_m (10 m at the default 5 m)."""
+    scaled by the visibility factor k (``sees`` is this rule for any points q). The
+    thesis's camera images the pipeline up to two cells to either side: lateral_range_m =
+    2·cell_size_m (10 m at the default 5 m). `min_altitude_m` (<= 0) lets a pipeline
+    slightly above the camera count as below it: on the planner's map, where the vehicle
+    tracks in the pipeline's own cells, -s/2 (the pipeline within the vehicle's cell)."""
 
     lateral_range_m: float = 10.0
     max_altitude_m: float = 30.0
+    min_altitude_m: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("lateral_range_m", "max_altitude_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise SensorError(f"pipeline view: {name} must be finite and >= 0, got {v!r}")
+        v = self.min_altitude_m
+        if not (math.isfinite(v) and v <= 0.0):
+            raise SensorError(f"pipeline view: min_altitude_m must be finite and <= 0, got {v!r}")
+
+    def sees(
+        self, position: ArrayLike, points: ArrayLike, visibility: float = 1.0
+    ) -> NDArray[np.bool_]:
+        """The class's rule for each point q of `points` (..., 3), metres: its horizontal
+        distance from `position` within the lateral range, its altitude q_z - p_z within
+        [min_altitude_m, k · max_altitude_m]."""
+        p = np.asarray(position, dtype=np.float64)
+        q = np.asarray(points, dtype=np.float64)
+        lateral = np.hypot(q[..., 0] - p[0], q[..., 1] - p[1])
+        altitude = q[..., 2] - p[2]
+        return np.asarray(
+            (lateral <= self.lateral_range_m * (1.0 + METRIC_RANGE_RTOL))
+            & (altitude >= self.min_altitude_m)
+            & (altitude <= self.max_altitude_m * visibility)
+        )
 
     def nearest(self, position: ArrayLike, polyline: ArrayLike) -> PipelineSighting:
         """The nearest point's geometry (seen or not)."""
@@ -253,7 +276,4 @@ class PipelineView:
     ) -> PipelineSighting | None:
         """The sighting when the pipeline is seen (the class's rule), else None."""
         s = self.nearest(position, polyline)
-        ok = s.lateral_m <= self.lateral_range_m * (1.0 + METRIC_RANGE_RTOL) and (
-            0.0 <= s.altitude_m <= self.max_altitude_m * visibility
-        )
-        return s if ok else None
+        return s if bool(self.sees(position, s.nearest_m, visibility)) else None

@@ -134,7 +134,7 @@ from auvplan.vehicle import EnergyModel, VehicleState
 from auvplan.world.current_observer import BelievedCurrentField, CurrentObserver
 from auvplan.world.frames import MapFrame, heading_of_yaw, yaw_of_heading
 from auvplan.world.grid import Cell, SimpleAction, action_effect
-from auvplan.world.perception import Camera
+from auvplan.world.perception import Camera, ImagingSonar
 from auvplan.world.truth import MoveOutcome, WorldTruth
 
 __all__ = [
@@ -332,6 +332,25 @@ class ContinuousStepper:
             (nav.x, nav.y, nav.z), nav.psi, self.frame.cell_centre(target), rng, visibility=k
         )
 
+    def sonar_contacts(self, sonar: ImagingSonar, vehicle: VehicleState) -> set[Cell]:
+        """The blocked cells the imaging sonar detects from the vehicle's true pose, in
+        metres: ``sonar.metric(s)`` (MetricSonar: range range_cells · s, Euclidean, to the
+        nearest point of each blocked cell's cube [c·s - s/2, c·s + s/2]). The candidates
+        are the blocked cells within Chebyshev ⌈range⌉ + 1 of the true cell: a cell
+        farther off lies more than range · s from any point of the vehicle's cell."""
+        nav = self.model.nav()
+        reach = math.ceil(sonar.range_cells) + 1
+        near = sorted(self.truth.blocked.cells_within(self.true_cell, reach))
+        if not near:
+            return set()
+        cells = np.array(near, dtype=np.int64)
+        half = 0.5 * self.frame.cell_size_m
+        centres = self.frame.cell_centre(cells)
+        seen, _, _ = sonar.metric(self.frame.cell_size_m).in_range(
+            (nav.x, nav.y, nav.z), nav.psi, centres - half, centres + half
+        )
+        return {near[i] for i in np.flatnonzero(seen)}
+
     @property
     def duration_s(self) -> float:
         return self.model.time_s
@@ -463,6 +482,7 @@ class ContinuousStepper:
         fixed = self.frame.containing_cell(np.asarray(self.fix.position))
         vehicle.cell = (int(fixed[0]), int(fixed[1]), int(fixed[2]))
         vehicle.heading = int(heading_of_yaw(self.fix.yaw))
+        vehicle.sensor_pose_m = (end.x, end.y, end.z, end.psi)
         vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy_wh)
         return Flight(start, end, tuple(cells), blocked_cell, energy_wh, duration, felt)
 

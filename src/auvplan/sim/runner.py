@@ -139,7 +139,7 @@ class Simulation:
         v = self.vehicle
         sonar = self.mission.sonar
         if sonar is not None and v.has("imaging_sonar"):
-            seen = sonar.detect(v.cell, self.truth.blocked)
+            seen = self.stepper.sonar_contacts(sonar, v)
             fresh = sorted(c for c in seen if c not in self.model.blocked)
             new = self.model.add_blocked(fresh)
             if new:

@@ -44,7 +44,7 @@ from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import PlannedStep
 from auvplan.vehicle import EnergyModel, VehicleState
 from auvplan.world.grid import Cell, action_effect
-from auvplan.world.perception import Camera
+from auvplan.world.perception import Camera, ImagingSonar
 from auvplan.world.truth import MoveOutcome, WorldTruth
 
 
@@ -99,6 +99,8 @@ class Stepper(Protocol):
     def sees_target(
         self, camera: Camera, vehicle: VehicleState, target: Cell | None, rng: np.random.Generator
     ) -> bool: ...
+
+    def sonar_contacts(self, sonar: ImagingSonar, vehicle: VehicleState) -> set[Cell]: ...
 
     @property
     def duration_s(self) -> float: ...
@@ -169,6 +171,11 @@ class WorldStepper:
         if k != 1.0:
             camera = replace(camera, range_cells=camera.range_cells * k)
         return camera.perceive(vehicle.cell, vehicle.heading, target, rng)
+
+    def sonar_contacts(self, sonar: ImagingSonar, vehicle: VehicleState) -> set[Cell]:
+        """The blocked cells the imaging sonar detects from the vehicle's cell (Chebyshev
+        range, world/perception.py)."""
+        return sonar.detect(vehicle.cell, self.truth.blocked)
 
     def move(
         self,

@@ -6,7 +6,9 @@
   step a visible target is perceived with probability `detection_prob` (the whale
   experiments use 1.0, 0.75, 0.5 and 0.25). Looking down, it images the pipeline within two
   cells (thesis 5.2; the reward table's width).
-- Imaging sonar: detects blocked cells within `range_cells` (Chebyshev) all around.
+- Imaging sonar: detects blocked cells within `range_cells` (Chebyshev) all around; in
+  continuous mode the same sonar in metres (``ImagingSonar.metric``: MetricSonar, range
+  range_cells · s, Euclidean to each blocked cell's cube) from the vehicle's pose.
 - The vehicle feels a current only by the drift it causes (the status monitor sees it).
 """
 
@@ -20,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from auvplan.sensors.camera import MetricCamera, view_cone
+from auvplan.sensors.sonar import MetricSonar
 from auvplan.world.grid import HEADING_VECTORS, Cell, chebyshev
 from auvplan.world.occupancy import Occupancy
 
@@ -74,6 +77,11 @@ class Camera:
 @dataclass(frozen=True)
 class ImagingSonar:
     range_cells: int = 4
+
+    def metric(self, cell_size_m: float) -> MetricSonar:
+        """The same sonar in metres on a map of cells of `cell_size_m`: range range_cells ·
+        cell_size_m (Euclidean, to an obstacle's nearest point), all around."""
+        return MetricSonar(self.range_cells * cell_size_m)
 
     def detect(self, cell: Cell, blocked: Collection[Cell]) -> set[Cell]:
         """The blocked cells within range: of an Occupancy, only the cube of cells within
