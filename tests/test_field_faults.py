@@ -197,14 +197,23 @@ def test_the_holding_rule_of_the_thruster_faults() -> None:
     assert max_speed(dyn, health_after(0, PORT_LEFT)).yaw_rate_rads > HOLD_YAW_RATE_RADS
 
 
-def test_grid_mode_records_a_partial_loss_and_moves_as_before() -> None:
-    """The grid has no speeds: a partial loss leaves the run as pipeline-nominal's, the
-    event recording the speed factor."""
+def test_grid_mode_slows_forward_moves_as_the_planner_plans_them() -> None:
+    """On the grid a partial loss leaves every move reaching its cell (the trajectory is
+    pipeline-nominal's), but a forward move after it lasts Δt / f and pays its hotel load
+    over that time, E_f = E + P_hotel Δt (1/f - 1) / 3600: the energy the replan it asks
+    for plans with (adapter/pipeline.py move_energy)."""
     nominal, faulty = run("pipeline-nominal", "grid"), run("pipeline-thruster-fails", "grid")
     assert faulty.outcome == "completed"
     assert faulty.trajectory == nominal.trajectory
-    assert faulty.energy_used_wh == pytest.approx(nominal.energy_used_wh)
     surge = max_speed(DynamicsSpec(), health_after(0, PORT_LEFT)).surge_ms
+    f = surge / CRUISE_MS
+    forward = sum(1 for r in faulty.step_records if r.step >= FAULT_STEP and r.action == "forward")
+    assert forward > 20
+    extra_wh = 200.0 * 10.0 * (1.0 / f - 1.0) / 3600.0  # the default hotel load, 10 s steps
+    assert faulty.energy_used_wh == pytest.approx(nominal.energy_used_wh + forward * extra_wh)
+    assert faulty.duration_s == pytest.approx(nominal.duration_s + forward * 10.0 * (1 / f - 1))
+    (replan,) = faulty.replans
+    assert "cruise speed" in replan.cause and replan.step == FAULT_STEP + 1
     (event,) = [e for e in faulty.events if e.kind == "thruster_fails"]
     assert event.data["speed_factor"] == pytest.approx(surge / CRUISE_MS, abs=1e-6)
     assert event.data["holdable"] is True

@@ -9,7 +9,13 @@ A step is, in this order (docs/architecture.md, "One simulation step"):
 2. ``move(vehicle, action, step, rng)``: the truth applies the simple action (a move out
    of the grid, into a blocked cell or into the whale's cell stays put), then the current
    at the cell the vehicle left pushes it with probability ``strength``; the battery pays
-   the step's energy E(a, c) with that true current (vehicle.py's energy model).
+   the step's energy E(a, c) with that true current (vehicle.py's energy model). After a
+   ``thruster_fails`` event whose thrusters left give only the speed factor f < 1
+   (``VehicleState.speed_factor``), a forward move still reaches its cell but takes
+   Δt / f and pays E_f(forward, c), its hotel load over that longer time: the adapter's
+   ``move_energy`` (adapter/pipeline.py), the same slowed move the continuous vehicle flies
+   and the planner plans with, so the replan a thruster loss asks for plans the grid's
+   own energy.
 
 The simulator (sim/runner.py) and the environments (gym/) call these two and nothing else
 to change the truth or the vehicle's pose and battery, so a mission means the same thing
@@ -33,6 +39,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from auvplan.adapter.pipeline import move_energy
 from auvplan.mission.events import (
     EventEffect,
     EventWorld,
@@ -43,7 +50,7 @@ from auvplan.mission.events import (
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import PlannedStep
 from auvplan.vehicle import EnergyModel, VehicleState
-from auvplan.world.grid import Cell, action_effect
+from auvplan.world.grid import Cell, SimpleAction, action_effect
 from auvplan.world.perception import Camera, ImagingSonar
 from auvplan.world.truth import MoveOutcome, WorldTruth
 
@@ -140,6 +147,7 @@ class WorldStepper:
     fired: set[int] = field(default_factory=set)
     steps: int = 0
     samples: list[dict[str, Any]] = field(default_factory=list)  # none on the grid
+    slowed_s: float = 0.0  # the extra seconds slowed forward moves took
 
     @classmethod
     def for_mission(cls, mission: Mission) -> WorldStepper:
@@ -159,8 +167,9 @@ class WorldStepper:
 
     @property
     def duration_s(self) -> float:
-        """Simulated time so far: steps · step_seconds."""
-        return self.steps * self.energy.step_seconds
+        """Simulated time so far: steps · step_seconds, plus what slowed forward moves took
+        beyond that (step_seconds / f each: module docstring)."""
+        return self.steps * self.energy.step_seconds + self.slowed_s
 
     def sees_target(
         self, camera: Camera, vehicle: VehicleState, target: Cell | None, rng: np.random.Generator
@@ -190,23 +199,28 @@ class WorldStepper:
         origin = vehicle.cell
         cur = self.truth.current_at(origin)
         outcome = self.truth.move(origin, vehicle.heading, action, step, rng)
+        f = vehicle.speed_factor
         energy = float(
-            self.energy.step_energy(
+            move_energy(
+                self.energy,
                 action,
                 vehicle.heading,
                 None if cur is None else np.asarray(cur.direction),
                 0.0 if cur is None else cur.strength,
+                f,
             )
         )
+        seconds = self.energy.step_seconds
+        if action == SimpleAction.FORWARD and 0.0 < f < 1.0:
+            seconds /= f
         vehicle.cell, vehicle.heading = outcome.cell, outcome.heading
         vehicle.battery_wh = max(0.0, vehicle.battery_wh - energy)
         self.steps += 1
+        self.slowed_s += seconds - self.energy.step_seconds
         reached = expected is None or (
             expected.cell == outcome.cell and expected.heading == outcome.heading
         )
         aimed = None
         if outcome.blocked:
             aimed = nominal_cell(origin, vehicle.heading, action)
-        return StepOutcome(
-            origin, outcome, energy, self.energy.step_seconds, reached, blocked_cell=aimed
-        )
+        return StepOutcome(origin, outcome, energy, seconds, reached, blocked_cell=aimed)

@@ -18,7 +18,8 @@ The effect
   factor* f = min(1, surge_ms(h) / v_cruise), v_cruise the LOS cruise speed the
   manoeuvres fly a cell with (``vehicle.controllers.los.cruise_speed_ms``, 0.6 m/s) is
   ``VehicleState.speed_factor``. In continuous mode a forward move then lasts Δt / f
-  (sim/continuous.py) at the speed left; the grid has no speeds, so it only records f;
+  (sim/continuous.py) at the speed left; on the grid it still reaches its cell in one
+  step, which lasts Δt / f and pays E_f, the planner's slowed move (sim/stepper.py);
 * holding depth and heading (``holdable``): the thrusters can still hold the mission's
   depth and heading while
       heave_up_ms(h) >= HOLD_HEAVE_MS and heave_down_ms(h) >= HOLD_HEAVE_MS  (depth),
