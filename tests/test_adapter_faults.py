@@ -191,3 +191,40 @@ def test_a_small_visibility_change_keeps_the_follow_policy() -> None:
     k = 1.0 - VISIBILITY_HYSTERESIS / 2
     log = run_mission(_whale_with([{"at_step": 30, "kind": "visibility_changes", "factor": k}]))
     assert not [r for r in log.replans if "visibility" in r.cause]
+
+
+# ------------------------------------------------------------------ thruster loss, whales
+def test_the_whale_mdp_charges_the_slowed_forward_move() -> None:
+    """At speed factor f the whale MDP's energy is E_f (move_energy): a forward move costs
+    energy_per_wh * slow_extra_wh(f) more, every other action the same; f = 1 is the
+    model of before, bit for bit."""
+    mission = load_mission("whale-p100")
+    m = mission.spec.mission
+    assert isinstance(m, WhaleMission) and mission.camera is not None
+    adapter = MissionAdapter(mission, seed=0)
+    course = Course((1, 0, 0), 0.5)
+    whole, _ = adapter.whale_policy(course, "test", 0)
+    slow, rec = adapter.whale_policy(course, "thruster", 1, speed_factor=F)
+    assert rec.iterations > 0 and slow.speed_factor == F and whole.speed_factor == 1.0
+    spec = WhaleRewardSpec.of(m)
+    direct = build_whale_mdp(m.window, (0, 1, 0), 0.5, mission.camera, spec, mission.energy, 0.95)
+    np.testing.assert_array_equal(whole.wmdp.mdp.reward, direct.mdp.reward)
+    diff = direct.mdp.reward - slow.wmdp.mdp.reward
+    extra = spec.energy_per_wh * slow_extra_wh(mission.energy, F)
+    np.testing.assert_allclose(diff[:, SimpleAction.FORWARD], extra, rtol=1e-12)
+    others = [a for a in range(N_ACTIONS) if a != SimpleAction.FORWARD]
+    np.testing.assert_allclose(diff[:, others], 0.0, atol=1e-12)
+    again, rec2 = adapter.whale_policy(course, "whole", 2)
+    assert rec2.iterations == 0 and again.speed_factor == 1.0  # kept per speed factor
+
+
+@pytest.mark.parametrize("dynamics", ["grid", "continuous"])
+def test_a_thruster_loss_replans_the_follow_policy_at_the_reduced_speed(dynamics: str) -> None:
+    event = {"at_step": 40, "kind": "thruster_fails", "thruster": "port", "remaining": 0.05}
+    log = run_mission(_whale_with([event]), dynamics=dynamics)
+    (fired,) = [e for e in log.events if e.kind == "thruster_fails"]
+    f = fired.data["speed_factor"]
+    slowed = [r for r in log.replans if "follow policy with the reduced speed" in r.cause]
+    assert len(slowed) == 1 and slowed[0].step >= 40
+    assert f"{f:.0%} of the cruise speed" in slowed[0].cause
+    assert "hit the whale" not in (log.reason or "")

@@ -6,7 +6,9 @@
   estimated course, re-solved when the estimate changes, and when the visibility the
   camera measures (camera_range_factor k, turbid water) moves by more than
   VISIBILITY_HYSTERESIS from the k of the policy: the policy is then planned with the
-  range k * range and the stand-off band that range covers (adapter/whale.py).
+  range k * range and the stand-off band that range covers (adapter/whale.py), and when
+  the vehicle's speed factor f changes (a thruster loss: forward moves planned at their
+  slowed energy E_f).
 - belief (following_belief.BeliefFollower): planned on the world model's particle filter.
 
 Both trackers (registry: trackers.py) stay inside the mission area and never move within
@@ -63,6 +65,7 @@ class WhaleFollower:
         self.course = CourseFilter()
         self.policy: WhalePolicy | None = None
         self.policy_range_factor = 1.0  # the visibility k the policy was planned with
+        self.policy_speed_factor = 1.0  # the speed factor f the policy was planned with
         self.first_perceived_step: int | None = None
         self.tracking_steps = 0
         self.lost_step: int | None = None
@@ -95,17 +98,21 @@ class WhaleFollower:
             return None
         if self.tracking_steps >= m.follow_steps:
             return None
-        self._ensure_policy(track, step, vehicle.camera_range_factor)
+        self._ensure_policy(track, step, vehicle.camera_range_factor, vehicle.speed_factor)
         return Decision(self._follow_action(vehicle, track.predict(step)), prim.describe())
 
-    def _ensure_policy(self, track: WhaleTrack, step: int, range_factor: float = 1.0) -> None:
+    def _ensure_policy(
+        self, track: WhaleTrack, step: int, range_factor: float = 1.0, speed_factor: float = 1.0
+    ) -> None:
         """Ask the adapter for a follow policy when the filtered course changes beyond its
-        hysteresis (world/whale_course.py), not at every jump of the raw estimate, or when
+        hysteresis (world/whale_course.py), not at every jump of the raw estimate, when
         the visibility `range_factor` moved by more than VISIBILITY_HYSTERESIS from the
-        policy's (one request when both happen: the course cause first)."""
+        policy's, or when the speed factor is not the policy's (one request when several
+        happen: the course cause first)."""
         course = self.course.update(track.velocity, track.step)
         k_moved = abs(range_factor - self.policy_range_factor) > VISIBILITY_HYSTERESIS
-        if course is None and not k_moved and self.policy is not None:
+        f_moved = abs(speed_factor - self.policy_speed_factor) > 1e-9
+        if course is None and not k_moved and not f_moved and self.policy is not None:
             return
         assert self.course.course is not None
         k = range_factor if (k_moved or self.policy is None) else self.policy_range_factor
@@ -117,8 +124,16 @@ class WhaleFollower:
             cause = ""
         if k_moved:
             cause = (cause + "; " if cause else "") + self._visibility_cause(k)
-        self.policy, record = self.adapter.whale_policy(self.course.course, cause, step, k)
+        if f_moved and self.policy is not None:
+            cause = (cause + "; " if cause else "") + (
+                f"the thrusters left give {speed_factor:.0%} of the cruise speed: "
+                "follow policy with the reduced speed"
+            )
+        self.policy, record = self.adapter.whale_policy(
+            self.course.course, cause, step, k, speed_factor
+        )
         self.policy_range_factor = k
+        self.policy_speed_factor = speed_factor
         self.record(record)  # type: ignore[operator]
 
     def _visibility_cause(self, k: float) -> str:

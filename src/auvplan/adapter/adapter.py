@@ -499,7 +499,12 @@ class MissionAdapter:
 
     # ------------------------------------------------------------------ whale
     def whale_policy(
-        self, course: Course, cause: str, step: int, range_factor: float = 1.0
+        self,
+        course: Course,
+        cause: str,
+        step: int,
+        range_factor: float = 1.0,
+        speed_factor: float = 1.0,
     ) -> tuple[WhalePolicy, ReplanRecord]:
         """The following policy for a planned whale course (world/whale_course.py), within
         adapter.time_budget_s (a budget that runs out leaves the greedy policy of the values
@@ -517,9 +522,13 @@ class MissionAdapter:
         range still covers (adapter/whale.py). Policies are kept per view; the library is
         solved at the first view only, a later view solves the courses asked for (warm-
         started from the same course at the view before), so a visibility ramp that
-        re-plans every few steps costs one solve a replan."""
+        re-plans every few steps costs one solve a replan.
+
+        `speed_factor` is the vehicle's (a thruster loss): forward moves are planned at their
+        slowed energy E_f (adapter/whale.py); the policies are kept per speed factor too."""
         t0 = time.perf_counter()
         bank = self._whale_bank()
+        bank.set_speed_factor(speed_factor)
         bank.set_visibility(range_factor)
         first = not bank.has_solved()
         sol, policy = self._whale_solve(bank, course.direction, course.speed, t0)

@@ -11,7 +11,13 @@ Rewards by the Chebyshev distance d = |r'|_inf, with [lo, hi] the stand-off band
 
     d = 0: collision;  0 < d < lo: too_close;  lo <= d <= hi: standoff if the whale is in the
     camera's view from the new heading, else out_of_view;  d > hi: far * (d - hi);
-    always: - energy_per_wh * E(a).
+    always: - energy_per_wh * E_f(a).
+
+E_f is the step energy at the vehicle's speed factor f (``VehicleState.speed_factor``,
+set by a ``thruster_fails`` event): a forward move lasts Δt / f and pays its hotel load
+over that time, adapter/pipeline.py's ``move_energy`` (the pipeline MDP's E_f, at f = 1
+the energy model's E bit for bit). :class:`WhalePolicies` keys its structures and
+policies by f too, and the follower asks for a new policy when f changes.
 
 Turbid water (``visibility_changes``) shrinks the camera's range to k * range, k the
 factor the vehicle measures (``VehicleState.camera_range_factor``). The follow policy is
@@ -38,6 +44,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from auvplan.adapter.pipeline import move_energy
 from auvplan.mdp import TabularMDP
 from auvplan.mission.events.visibility_changes import standoff_in_range
 from auvplan.mission.schema import WhaleMission
@@ -140,7 +147,7 @@ class WhaleStructure:
     direction: Cell
     next_state: NDArray[np.int32]  # (S, A, 2)
     arrival: NDArray[np.float64]  # (S, A, 2): whale_reward of each successor
-    energy: NDArray[np.float64]  # (S, A): energy_per_wh * E(a)
+    energy: NDArray[np.float64]  # (S, A): energy_per_wh * E_f(a)
 
     def mdp(self, speed: float, gamma: float) -> WhaleMDP:
         """The MDP for a whale that swims with probability `speed` each step:
@@ -159,8 +166,10 @@ def whale_structure(
     camera: Camera,
     rewards: WhaleRewardSpec,
     energy: EnergyModel,
+    speed_factor: float = 1.0,
 ) -> WhaleStructure:
-    """The speed-free part of the relative whale MDP (module docstring)."""
+    """The whale-speed-free part of the relative whale MDP (module docstring), its energy
+    E_f at the vehicle's speed factor `speed_factor`."""
     W = window
     n = 2 * W + 1
     g = np.arange(-W, W + 1)
@@ -183,7 +192,7 @@ def whale_structure(
     state_rel = np.repeat(rel, N_HEADINGS, axis=0)  # state order: offset-major, then heading
     state_h = np.tile(np.arange(N_HEADINGS), rel.shape[0])
     arrival = whale_reward(state_rel, state_h, camera, rewards)[next_state]
-    step_e = rewards.energy_per_wh * energy.step_energy(a_idx, h_idx)  # (H, A)
+    step_e = rewards.energy_per_wh * move_energy(energy, a_idx, h_idx, speed_factor=speed_factor)
     step_e = np.broadcast_to(step_e[None], (rel.shape[0], N_HEADINGS, N_ACTIONS))
     return WhaleStructure(
         W,
@@ -202,9 +211,12 @@ def build_whale_mdp(
     rewards: WhaleRewardSpec,
     energy: EnergyModel,
     gamma: float,
+    speed_factor: float = 1.0,
 ) -> WhaleMDP:
-    """The relative whale MDP of the module docstring for one course and speed."""
-    return whale_structure(window, direction, camera, rewards, energy).mdp(speed, gamma)
+    """The relative whale MDP of the module docstring for one course and speed, at the
+    vehicle's speed factor `speed_factor`."""
+    st = whale_structure(window, direction, camera, rewards, energy, speed_factor)
+    return st.mdp(speed, gamma)
 
 
 # ---------------------------------------------------------------- policies by course
@@ -245,6 +257,7 @@ class WhalePolicy:
     quarter_turns: int
     range_cells: float = 0.0  # the camera range it was planned with (cells)
     band: tuple[int, int] = (0, 0)  # the stand-off band it was planned with
+    speed_factor: float = 1.0  # the vehicle's speed factor it was planned with
 
     def state(self, rel: Cell, heading: int) -> int:
         """The canonical MDP's state of offset `rel` = vehicle - whale, facing `heading`."""
@@ -264,15 +277,16 @@ class _Solved:
 
 VISIBILITY_HYSTERESIS = 0.05  # replan the follow policy when k moves by more than this
 
-View = tuple[float, tuple[int, int]]  # (camera range in cells, stand-off band)
+View = tuple[float, tuple[int, int], float]  # (camera range (cells), stand-off band, f)
 
 
 class WhalePolicies:
     """Follow policies by course for one mission: the speed-free structure once per
     canonical direction, each (canonical direction, speed) solved once, warm-started from
     the values of the nearest speed solved for that direction. Everything is also keyed by
-    the view (camera range, stand-off band) of the visibility factor set last
-    (:meth:`set_visibility`; 1: the mission's camera and band)."""
+    the view (camera range, stand-off band, speed factor) of the visibility factor and the
+    speed factor set last (:meth:`set_visibility`, :meth:`set_speed_factor`; 1: the
+    mission's camera and band, the whole thrusters)."""
 
     def __init__(
         self,
@@ -286,7 +300,8 @@ class WhalePolicies:
         self.energy, self.gamma = energy, gamma
         self._clear = (camera, rewards)
         self.range_factor = 1.0
-        self.view: View = (camera.range_cells, rewards.band)
+        self.speed_factor = 1.0
+        self.view: View = (camera.range_cells, rewards.band, 1.0)
         self._structures: dict[tuple[Cell, View], WhaleStructure] = {}
         self._solved: dict[tuple[Cell, float, View], _Solved] = {}
 
@@ -301,7 +316,14 @@ class WhalePolicies:
             r = camera.range_cells * float(range_factor)
             self.camera = replace(camera, range_cells=r)
             self.rewards = replace(rewards, band=standoff_in_range(rewards.band, r))
-        self.view = (self.camera.range_cells, self.rewards.band)
+        self.view = (self.camera.range_cells, self.rewards.band, self.speed_factor)
+        return self.view
+
+    def set_speed_factor(self, speed_factor: float) -> View:
+        """Plan from now on with forward moves at speed factor f = `speed_factor` (their
+        energy E_f, module docstring; f >= 1: the whole thrusters); the view."""
+        self.speed_factor = min(1.0, float(speed_factor))
+        self.view = (self.view[0], self.view[1], self.speed_factor)
         return self.view
 
     def has_solved(self) -> bool:
@@ -324,7 +346,9 @@ class WhalePolicies:
         canon, _ = canonical_course(direction)
         st = self._structures.get((canon, self.view))
         if st is None:
-            st = whale_structure(self.window, canon, self.camera, self.rewards, self.energy)
+            st = whale_structure(
+                self.window, canon, self.camera, self.rewards, self.energy, self.speed_factor
+            )
             self._structures[(canon, self.view)] = st
         return st.mdp(speed, self.gamma)
 
