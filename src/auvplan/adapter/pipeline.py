@@ -81,6 +81,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+# at import, not in _near: loading scipy.ndimage takes ~90 ms, which would fall into the
+# first replan after an obstacle is detected
+from scipy.ndimage import maximum_filter
+
 from auvplan.adapter._build_kernel import box_neighbours, write_rows
 from auvplan.mdp import TabularMDP
 from auvplan.vehicle import EnergyModel
@@ -678,8 +682,6 @@ def _near(mask: NDArray[np.bool_], radius: int) -> NDArray[np.bool_]:
     """Flat mask of the cells of a box within Chebyshev `radius` of a True cell of `mask`
     (the box's own (nx, ny, nz) mask)."""
     if radius > 0 and mask.any():
-        from scipy.ndimage import maximum_filter
-
         mask = maximum_filter(mask, size=2 * radius + 1, mode="constant", cval=False)
     return mask.ravel()
 
