@@ -218,7 +218,9 @@ class ContinuousStepper:
     """Advances one run's continuous truth and vehicle (module docstring); fresh for every
     run (`for_mission`). `samples` is the trajectory, one object a second (t, x, y, z, yaw,
     u, v, w, r, xte, power_w), with the start's; `leg` the step's planned leg (from its
-    start point to the target point), which `xte` is measured from."""
+    start point to the target point), which `xte` is measured from; `true_cell` the map
+    cell the true position is in (the contact rule's), `fix` the last navigation fix (what
+    the vehicle's cell, heading and the status monitor come from)."""
 
     mission: Mission
     truth: WorldTruth
