@@ -145,12 +145,17 @@ def test_a_thruster_loss_replans_the_rest_at_the_reduced_speed() -> None:
     assert f"{f:.0%} of the cruise speed" in slowed[0].cause
 
 
-def test_the_whale_policy_is_planned_with_the_shrunken_camera_and_band() -> None:
+def _whale_adapter() -> tuple[Mission, WhaleMission, MissionAdapter, Course]:
+    """whale-p100, its whale mission, an adapter, and a course east at half a cell a step."""
     mission = load_mission("whale-p100")
     m = mission.spec.mission
     assert isinstance(m, WhaleMission) and mission.camera is not None
-    adapter = MissionAdapter(mission, seed=0)
-    course = Course((1, 0, 0), 0.5)
+    return mission, m, MissionAdapter(mission, seed=0), Course((1, 0, 0), 0.5)
+
+
+def test_the_whale_policy_is_planned_with_the_shrunken_camera_and_band() -> None:
+    mission, m, adapter, course = _whale_adapter()
+    assert mission.camera is not None
     clear, _ = adapter.whale_policy(course, "test", 0)
     assert (clear.range_cells, clear.band) == (mission.camera.range_cells, m.standoff)
     k = 0.5
@@ -198,11 +203,8 @@ def test_the_whale_mdp_charges_the_slowed_forward_move() -> None:
     """At speed factor f the whale MDP's energy is E_f (move_energy): a forward move costs
     energy_per_wh * slow_extra_wh(f) more, every other action the same; f = 1 is the
     model of before, bit for bit."""
-    mission = load_mission("whale-p100")
-    m = mission.spec.mission
-    assert isinstance(m, WhaleMission) and mission.camera is not None
-    adapter = MissionAdapter(mission, seed=0)
-    course = Course((1, 0, 0), 0.5)
+    mission, m, adapter, course = _whale_adapter()
+    assert mission.camera is not None
     whole, _ = adapter.whale_policy(course, "test", 0)
     slow, rec = adapter.whale_policy(course, "thruster", 1, speed_factor=F)
     assert rec.iterations > 0 and slow.speed_factor == F and whole.speed_factor == 1.0
