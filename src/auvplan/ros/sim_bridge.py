@@ -73,7 +73,7 @@ from auvplan.sim.stepper import FiredEvent, StepOutcome
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import ACTION_NAMES, Cell
 from auvplan.world.model import WorldModel
-from auvplan.world.perception import Camera
+from auvplan.world.perception import Camera, ImagingSonar
 
 __all__ = ["BridgeError", "BridgedSimulation", "CoreLink", "NodeLink", "plan_from_message"]
 
@@ -281,6 +281,9 @@ class _ReportingStepper:
         self, camera: Camera, vehicle: VehicleState, target: Cell | None, rng: np.random.Generator
     ) -> bool:
         return self.inner.sees_target(camera, vehicle, target, rng)
+
+    def sonar_contacts(self, sonar: ImagingSonar, vehicle: VehicleState) -> set[Cell]:
+        return self.inner.sonar_contacts(sonar, vehicle)
 
     @property
     def duration_s(self) -> float:
