@@ -112,6 +112,15 @@ def test_rows_hold_the_run_log_facts(grid_store: Path) -> None:
             assert r["duration_s"] == pytest.approx(10.0 * r["steps"])
             assert r["wall_s"] > 0 and r["host"] and r["error"] is None
         whales = [r for r in rows if r["mission"] == "whale-p25"]
+        for r in whales:
+            log = db.log(r["key"])
+            assert log is not None
+            follow = [x for x in log["step_records"] if x["primitive"].startswith("followT")]
+            assert r["track_lost_step"] == log["track_lost_step"]
+            assert r["follow_steps"] == len(follow) > 0
+            assert r["follow_energy_wh"] == pytest.approx(sum(x["energy_wh"] for x in follow))
+        assert any(r["track_lost_step"] is not None for r in whales)  # the thesis's 25 %
+        assert all(r["follow_steps"] is None for r in rows if r not in whales)
         assert all(r["first_perceived_step"] is not None for r in whales)
         assert all(r["inspected_fraction"] is None for r in whales)
         assert all(r["returned_to_start"] is None for r in rows if r not in whales)
@@ -234,6 +243,45 @@ def test_whale_statistics_from_rows_equal_those_from_logs() -> None:
     assert from_rows["returned_to_start_rate_ci95"][0] <= from_rows["returned_to_start_rate"]
 
 
+def test_whale_group_stats_say_what_the_trackers_table_says(grid_store: Path) -> None:
+    """The report's lost-track rate and energy per step followed, from the rows, equal the
+    demo's trackers' table, from the logs, on the same runs."""
+    from auvplan.demo import tracker_statistics
+
+    with Store(grid_store) as db:
+        rows = [r for r in db.rows() if r["mission"] == "whale-p25"]
+        logs = [db.log(r["key"]) for r in rows]
+    g = group_stats(rows)["whale"]
+    t = tracker_statistics("whale-p25", [x for x in logs if x is not None])
+    assert g["lost"]["rate"] == pytest.approx(t["lost_rate"], abs=1e-4)
+    assert g["energy_per_step_followed_wh"] == pytest.approx(
+        t["energy_per_step_followed_wh"], abs=1e-4
+    )
+
+
+def test_a_store_from_before_a_column_reads_none_and_gains_it(tmp_path: Path) -> None:
+    """A store written before `follow_steps` existed: read, the column is None; opened to
+    write, the column is added and new rows fill it."""
+    store = tmp_path / "old.sqlite"
+    with Store(store, write=True):
+        pass
+    con = sqlite3.connect(store)
+    con.execute("ALTER TABLE runs DROP COLUMN follow_steps")
+    con.execute(
+        "INSERT INTO runs (key, campaign, mission, overrides, seed, replan, repeat) "
+        "VALUES ('k', 'c', 'whale-p25', '{}', 0, 1, 0)"
+    )
+    con.commit()
+    con.close()
+    with Store(store) as db:
+        (row,) = db.rows()
+        assert row["key"] == "k" and row["follow_steps"] is None
+    with Store(store, write=True) as db:
+        assert "follow_steps" in db._run_columns()
+        (row,) = db.rows()
+        assert row["follow_steps"] is None
+
+
 # ---------------------------------------------------------------------- the report
 def _strict(text: str) -> Any:
     def refuse(name: str) -> Any:
@@ -291,6 +339,7 @@ def test_report_writes_every_file(tmp_path: Path, grid_store: Path) -> None:
     md = (out / "report.md").read_text()
     assert "| mission | max_steps | replan | runs |" in md and "success [95 % CI]" in md
     assert "## Whale tracking" in md and "## Pipeline inspection" in md
+    assert "track lost [95 % CI]" in md and "Wh per step followed" in md
     page = (out / "report.html").read_text()
     assert "http://" not in page and "https://" not in page  # offline: nothing fetched
     assert page.count("src='data:image/png;base64,") == 3

@@ -162,6 +162,8 @@ def _tables(
                     "returned to start [95 % CI]",
                     "first seen, step [95 % CI]",
                     "tracked, steps [95 % CI]",
+                    "track lost [95 % CI]",
+                    "Wh per step followed",
                 ],
                 [
                     [
@@ -171,6 +173,12 @@ def _tables(
                         _pct(g["whale"]["returned_to_start"]),
                         _mean(g["whale"]["first_perceived_step"]),
                         _mean(g["whale"]["tracking_steps"]),
+                        _pct(g["whale"]["lost"]),
+                        _value(
+                            None
+                            if g["whale"]["energy_per_step_followed_wh"] is None
+                            else round(g["whale"]["energy_per_step_followed_wh"], 4)
+                        ),
                     ]
                     for g in whale
                 ],

@@ -145,6 +145,10 @@ def row_from_log(run: RunSpec, log: Mapping[str, Any], wall_s: float = 0.0) -> d
     initial = [float(r["seconds"]) for r in calls if r.get("kind") == "initial"]
     pipeline = log.get("pipeline") or {}
     steps = int(log["steps"])
+    follow = [
+        r for r in log.get("step_records") or [] if str(r["primitive"]).startswith("followTarget")
+    ]
+    whale = log.get("mission_type") == "whale_tracking"
     row = _base_row(run)
     row.update(
         {
@@ -167,6 +171,9 @@ def row_from_log(run: RunSpec, log: Mapping[str, Any], wall_s: float = 0.0) -> d
             "first_perceived_step": log.get("first_perceived_step"),
             "tracking_steps": log.get("tracking_steps"),
             "returned_to_start": log.get("returned_to_start"),
+            "track_lost_step": log.get("track_lost_step"),
+            "follow_energy_wh": sum(float(r["energy_wh"]) for r in follow) if whale else None,
+            "follow_steps": len(follow) if whale else None,
             "inspected_fraction": pipeline.get("inspected_fraction"),
             "surfaced": log.get("surfaced"),
             "wall_s": round(wall_s, 6),

@@ -167,6 +167,13 @@ def _rate(rows: Sequence[Mapping[str, Any]], test: Callable[[Mapping[str, Any]],
     return {"k": k, "n": n, "rate": (k / n) if n else None, "lo": lo, "hi": hi}
 
 
+def _pooled_ratio(num: Sequence[Any], den: Sequence[Any]) -> float | None:
+    """sum(num) / sum(den) over the pairs where both are known; None when den sums to 0."""
+    pairs = [(float(a), float(b)) for a, b in zip(num, den, strict=True) if None not in (a, b)]
+    total = sum(b for _, b in pairs)
+    return sum(a for a, _ in pairs) / total if total > 0 else None
+
+
 def group_stats(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """The statistics of one group of rows."""
     ok = [r for r in rows if r.get("error") is None]
@@ -197,6 +204,10 @@ def group_stats(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
             "returned_to_start": _rate(whale, lambda r: bool(r.get("returned_to_start"))),
             "first_perceived_step": mean_ci([r["first_perceived_step"] for r in seen]),
             "tracking_steps": mean_ci([r.get("tracking_steps") or 0 for r in whale]),
+            "lost": _rate(whale, lambda r: r.get("track_lost_step") is not None),
+            "energy_per_step_followed_wh": _pooled_ratio(
+                [r.get("follow_energy_wh") for r in whale], [r.get("follow_steps") for r in whale]
+            ),
         }
     if pipeline:
         out["pipeline"] = {

@@ -67,6 +67,9 @@ COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("first_perceived_step", "INTEGER", "whale: first sighting"),
     ("tracking_steps", "INTEGER", "whale: steps followed"),
     ("returned_to_start", "INTEGER", "whale: 1 when the vehicle returned to the start"),
+    ("track_lost_step", "INTEGER", "whale: the step the track was lost; NULL: never lost"),
+    ("follow_energy_wh", "REAL", "whale: energy of the followTarget steps, Wh"),
+    ("follow_steps", "INTEGER", "whale: followTarget steps taken"),
     ("inspected_fraction", "REAL", "pipeline: share of the pipeline inspected"),
     ("surfaced", "INTEGER", "1 when the run ended at the surface"),
     ("wall_s", "REAL", "wall-clock seconds of the run in its worker"),
@@ -199,6 +202,10 @@ class Store:
         with self.transaction():
             for sql in _schema_sql():
                 c.execute(sql)
+            have = self._run_columns()
+            for name, kind, _ in COLUMNS:  # a store from before a column was added
+                if name not in have:
+                    c.execute(f"ALTER TABLE runs ADD COLUMN {name} {kind}")
             c.execute(f"PRAGMA application_id={APPLICATION_ID}")
             c.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
 
@@ -291,9 +298,18 @@ class Store:
                         )
         return added
 
+    def _run_columns(self) -> set[str]:
+        return {str(r[1]) for r in self.conn.execute("PRAGMA table_info(runs)")}
+
     def rows(self, campaigns: Sequence[str] = ()) -> list[dict[str, Any]]:
-        """Every stored run as a dict (booleans as bool, overrides parsed)."""
-        sql = f"SELECT {', '.join(COLUMN_NAMES)} FROM runs"
+        """Every stored run as a dict (booleans as bool, overrides parsed); a column that a
+        store written before it existed lacks reads None."""
+        have = self._run_columns()
+        sql = (
+            "SELECT "
+            + ", ".join(n if n in have else f"NULL AS {n}" for n in COLUMN_NAMES)
+            + " FROM runs"
+        )
         args: list[Any] = []
         if campaigns:
             sql += f" WHERE campaign IN ({', '.join('?' for _ in campaigns)})"
