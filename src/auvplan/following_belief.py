@@ -1,5 +1,12 @@
 """The belief tracker (`mission.tracker: belief`): followTarget planned on the world model's
 particle filter (WorldModel.whale_belief) with QMDP or POMCP (adapter/belief_tracking.py).
+
+Each QMDP step adds the long search (adapter/belief_search.py) when the whale is not in
+hand: search_bonus * (1 - M) * P_T(detect | a), M = hold_confidence with a camera that
+never misses (the share of the belief that holding station keeps in view over
+look_horizon steps), and keeps to the actions whose collision_risk (the belief's chance
+of the whale within SAFETY_RADIUS of the cell moved to, a step on) is at most
+`belief.collision_risk`, or the least risky when none is.
 The vehicle gives up and returns to the start when the belief's spread exceeds
 `belief.spread_limit` cells, or after `follow_steps` steps of following. waitForTarget is
 the thesis tracker's.
@@ -8,18 +15,34 @@ the thesis tracker's.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter
-from auvplan.adapter.belief_tracking import CourseModels, course_models, pomcp_action, qmdp_action
-from auvplan.following import Decision, WhaleFollower
+from auvplan.adapter.belief_search import search_chance
+from auvplan.adapter.belief_tracking import (
+    CourseModels,
+    collision_risk,
+    course_models,
+    hold_confidence,
+    pomcp_action,
+    qmdp_action,
+)
+from auvplan.following import SAFETY_RADIUS, Decision, WhaleFollower
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Primitive
+from auvplan.mission.schema import WhaleMission
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import N_ACTIONS
 from auvplan.world.model import WorldModel
+from auvplan.world.perception import Camera
+
+
+def sure(camera: Camera) -> Camera:
+    """The same camera, detecting everything in its view (P_d = 1)."""
+    return replace(camera, detection_prob=1.0)
 
 
 class BeliefFollower(WhaleFollower):
@@ -38,11 +61,12 @@ class BeliefFollower(WhaleFollower):
     ) -> Decision | None:
         belief = model.whale_belief
         m = self.mission.spec.mission
+        assert isinstance(m, WhaleMission)
         if belief is None or not belief.started or belief.spread > self.settings.spread_limit:
             self.lost_step = step
             model.lose_whale()
             return None
-        if self.tracking_steps >= int(getattr(m, "follow_steps", 10**9)):
+        if self.tracking_steps >= m.follow_steps:
             return None
         t0 = time.perf_counter()
         action = self._plan(belief, vehicle, step)
@@ -67,6 +91,24 @@ class BeliefFollower(WhaleFollower):
         camera = self.mission.camera
         area = self.mission.spec.mission.area  # type: ignore[union-attr]
         assert camera is not None
+        cells = (area.lo, area.hi)
+        search = None
+        lose = 1.0 - hold_confidence(
+            belief, vehicle.cell, vehicle.heading, sure(camera), self.settings.look_horizon
+        )
+        if self.settings.search_bonus > 0.0 and lose > 1e-9:
+            chance = search_chance(
+                belief,
+                self.rng,
+                self.settings.search_horizon,
+                self.settings.search_reach,
+                vehicle.cell,
+                vehicle.heading,
+                camera,
+                cells,
+            )
+            search = self.settings.search_bonus * lose * chance
+        risk = collision_risk(belief, vehicle.cell, vehicle.heading, SAFETY_RADIUS)
         return qmdp_action(
             self.models,
             belief,
@@ -75,7 +117,9 @@ class BeliefFollower(WhaleFollower):
             camera,
             self.settings.look_bonus,
             self.settings.look_horizon,
-            (area.lo, area.hi),
+            cells,
             self.mission.energy.step_energy(np.arange(N_ACTIONS), vehicle.heading),
             self.settings.energy_slack,
+            search,
+            risk <= max(self.settings.collision_risk, float(risk.min())),
         )

@@ -138,7 +138,15 @@ class Mission:
         return WhaleBelief(
             b.particles,
             (self.spec.seed if seed is None else seed) + 104_729,
-            WhaleMotionModel(b.turn_prob, b.velocity_noise, 1.0, b.miss_trust),
+            WhaleMotionModel(
+                b.turn_prob,
+                b.velocity_noise,
+                1.0,
+                b.miss_trust,
+                b.turn_deg,
+                b.memory,
+                b.corner_share,
+            ),
             bounds=self.spec.world.size,
         )
 

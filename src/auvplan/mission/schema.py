@@ -319,14 +319,33 @@ class BeliefTrackerSpec(_Strict):
     )
     turn_prob: Probability = Field(
         default=0.08,
-        description="the motion model's chance of a turn per step (a turn bends the course "
-        "by up to 90 degrees); in [0, 1]",
+        description="the motion model's chance of a turn per step (a corner, or a bend of "
+        "up to turn_deg); in [0, 1]",
     )
     velocity_noise: Real = Field(
         default=0.005,
         ge=0.0,
         le=1.0,
         description="cells/step per step: the wobble of the velocity between turns; in [0, 1]",
+    )
+    turn_deg: Real = Field(
+        default=90.0,
+        ge=0.0,
+        le=180.0,
+        description="degrees; a turn of the motion model bends the course by at most this "
+        "much; in [0, 180]",
+    )
+    corner_share: Probability = Field(
+        default=0.5,
+        description="the share of the motion model's turns that are corners: a right angle, "
+        "to either side (the rest bend the course by up to turn_deg); in [0, 1]",
+    )
+    memory: Int = Field(
+        default=12,
+        ge=0,
+        le=200,
+        description="steps; the looks before the first sighting that weigh its particles "
+        "(a whale that has just come into view was not in view before, unseen); in [0, 200]",
     )
     miss_trust: Probability = Field(
         default=1.0,
@@ -356,6 +375,33 @@ class BeliefTrackerSpec(_Strict):
         description="reward units: QMDP takes the action of least energy among those whose "
         "value is within this times the chance that holding station keeps the whale "
         "detected over look_horizon steps of the best; 0: the best; in [0, 1e6]",
+    )
+    search_bonus: Real = Field(
+        default=1000.0,
+        ge=0.0,
+        le=1e6,
+        description="reward units per unit of detection probability: the pull of the "
+        "long look-ahead, the chance of a detection within search_horizon steps over "
+        "trips (macro-actions), times the share of the belief that holding station would "
+        "lose from view within look_horizon steps; 0: no search; in [0, 1e6]",
+    )
+    search_horizon: Int = Field(
+        default=10,
+        ge=1,
+        le=30,
+        description="steps; the horizon of the search over trips; in [1, 30]",
+    )
+    search_reach: Int = Field(
+        default=5,
+        ge=0,
+        le=15,
+        description="cells; the longest move of a trip of the search; in [0, 15]",
+    )
+    collision_risk: Probability = Field(
+        default=0.05,
+        description="the highest chance, by the belief, that the whale is within the safety "
+        "radius of the cell an action moves to, one step on; riskier actions are not "
+        "taken (while a safer one exists); 1: no limit; in [0, 1]",
     )
     planner: Literal["qmdp", "pomcp"] = Field(
         default="qmdp", description="QMDP over the relative whale MDP, or POMCP online"

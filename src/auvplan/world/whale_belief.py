@@ -68,6 +68,7 @@ class WhaleMotionModel:
     miss_trust: float = 1.0
     turn_deg: float = 90.0
     memory: int = 12
+    corner_share: float = 0.0
 
 
 class WhaleBelief:
@@ -124,37 +125,67 @@ class WhaleBelief:
         """One step of the motion model for every particle."""
         if not self.started:
             return
+        self.pos, self.vel = self._motion_step(self.pos, self.vel, self.rng)
+
+    def forecast(
+        self, steps: int, rng: np.random.Generator, index: NDArray[np.int64] | None = None
+    ) -> NDArray[np.float64]:
+        """The particles' positions over the next `steps` steps (n, steps, 3), each moved
+        by the motion model (its turns and wall-turns drawn from `rng`): a sample of where
+        the whale may swim; with `index`, of those particles only (k, steps, 3), a
+        particle listed twice forecast twice. The filter's own particles and generator are
+        left as they are."""
+        pos, vel = (self.pos, self.vel) if index is None else (self.pos[index], self.vel[index])
+        out = np.empty((len(pos), max(0, int(steps)), 3))
+        for t in range(out.shape[1]):
+            pos, vel = self._motion_step(pos, vel, rng)
+            out[:, t] = pos
+        return out
+
+    def _motion_step(
+        self, pos: NDArray[np.float64], vel: NDArray[np.float64], rng: np.random.Generator
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """One step of the motion model of the module docstring: (position, velocity) of
+        every particle after it, new arrays."""
         m = self.motion
-        turn = self.rng.random(self.n) < m.turn_prob
-        speed = np.linalg.norm(self.vel, axis=1)
-        self.vel = self.vel + self.rng.normal(0.0, m.velocity_noise, (self.n, 3))
-        course = np.arctan2(self.vel[turn, 1], self.vel[turn, 0])
+        n = len(pos)
+        turn = rng.random(n) < m.turn_prob
+        speed = np.linalg.norm(vel, axis=1)
+        vel = vel + rng.normal(0.0, m.velocity_noise, (n, 3))
+        course = np.arctan2(vel[turn, 1], vel[turn, 0])
         half = np.radians(m.turn_deg)
-        angle = course + self.rng.uniform(-half, half, int(turn.sum()))
-        self.vel[turn] = np.stack(
+        k = int(turn.sum())
+        bend = rng.uniform(-half, half, k)
+        if m.corner_share > 0.0:
+            corner = rng.random(k) < m.corner_share
+            bend = np.where(corner, np.where(bend < 0, -0.5, 0.5) * np.pi, bend)
+        angle = course + bend
+        vel[turn] = np.stack(
             [speed[turn] * np.cos(angle), speed[turn] * np.sin(angle), np.zeros(len(angle))], 1
         )
-        speed = np.linalg.norm(self.vel, axis=1)
+        speed = np.linalg.norm(vel, axis=1)
         too_fast = speed > m.max_speed
-        self.vel[too_fast] *= (m.max_speed / speed[too_fast])[:, None]
-        self.pos = self.pos + self.vel
-        self._reflect()
+        vel[too_fast] *= (m.max_speed / speed[too_fast])[:, None]
+        return self._reflect(pos + vel, vel, rng)
 
-    def _reflect(self) -> None:
+    def _reflect(
+        self, pos: NDArray[np.float64], vel: NDArray[np.float64], rng: np.random.Generator
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Keep particles in the world: one that crosses a wall is put back on it and turns
         along it, keeping its speed (a horizontal wall-turn to either side at random)."""
         if self.hi is None:
-            return
-        out = (self.pos < 0.0) | (self.pos > self.hi)
+            return pos, vel
+        out = (pos < 0.0) | (pos > self.hi)
         hit = out[:, :2].any(axis=1)
-        self.pos = np.clip(self.pos, 0.0, self.hi)
-        self.vel[out[:, 2], 2] = 0.0
+        pos = np.clip(pos, 0.0, self.hi)
+        vel[out[:, 2], 2] = 0.0
         if hit.any():
-            speed = np.linalg.norm(self.vel[hit, :2], axis=1)
-            side = np.where(self.rng.random(int(hit.sum())) < 0.5, -1.0, 1.0)
+            speed = np.linalg.norm(vel[hit, :2], axis=1)
+            side = np.where(rng.random(int(hit.sum())) < 0.5, -1.0, 1.0)
             along_y = out[hit, 0]  # an x-wall: swim along y; a y-wall: along x
-            self.vel[hit, 0] = np.where(along_y, 0.0, side * speed)
-            self.vel[hit, 1] = np.where(along_y, side * speed, 0.0)
+            vel[hit, 0] = np.where(along_y, 0.0, side * speed)
+            vel[hit, 1] = np.where(along_y, side * speed, 0.0)
+        return pos, vel
 
     def update(self, camera: Camera, cell: Cell, heading: int, detected: Cell | None) -> None:
         """Weigh the particles by the camera's likelihood of this step's observation."""
