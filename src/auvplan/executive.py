@@ -121,10 +121,10 @@ class _StepContext:
         ex.plan = Plan(ex.plan.primitives[: ex.index + 1], ex.plan.source)
 
     def avoid_target(self, vehicle: VehicleState, action: int) -> int:
-        whale = self.model.whale
+        whale = self.model.predicted_whale(self.step)
         if whale is None:
             return action
-        return evade(vehicle, whale.predict(self.step), action, self.mission.grid.contains)
+        return evade(vehicle, whale, action, self.mission.grid.contains)
 
 
 class Executive:

@@ -33,6 +33,10 @@ next H steps (hold_confidence):
 so the vehicle saves energy only while the whale is sure to stay in sight (C near 1 at
 100 % perception, at most P_d^H below it), and plans as plain QMDP when it is not.
 
+Search. The follower may add a longer look-ahead over trips (adapter/belief_search.py) as
+`search` (a value per action), and may keep to the actions `allowed` (those of a low
+collision_risk).
+
 POMCP (mdp/pomcp.py) searches the histories of the same problem: the vehicle's simple
 actions, the belief's motion model for the whale, the camera's observation model, the whale
 MDP's reward; its rollouts follow the QMDP action of the single sampled state.
@@ -133,10 +137,14 @@ def qmdp_action(
     area: tuple[Cell, Cell] | None = None,
     energy: NDArray[np.float64] | None = None,
     slack: float = 0.0,
+    search: NDArray[np.float64] | None = None,
+    allowed: NDArray[np.bool_] | None = None,
 ) -> int:
-    """a* = argmax_a [sum_i w_i Q_b(i)(s_i, a) + look_bonus * P_H(detect | a)] (module
-    docstring); with `energy` (Wh of each action) and `slack` > 0, the action of least
-    energy among those within `slack` * hold_confidence of the best value."""
+    """a* = argmax_a [sum_i w_i Q_b(i)(s_i, a) + look_bonus * P_H(detect | a)
+    + search_a] (module docstring), `search` the search bonus of each action (none by
+    default), over the actions `allowed` (all by default, and when none is); with
+    `energy` (Wh of each action) and `slack` > 0, the action of least energy among those
+    within `slack` * hold_confidence of the best value."""
     s = models.states(vehicle, heading, belief.pos)
     q = models.Q[course_index(belief.vel), s]  # (n, actions)
     value = belief.w @ q
@@ -144,6 +152,10 @@ def qmdp_action(
         value = value + look_bonus * detection_chance(
             belief, vehicle, heading, camera, horizon, area
         )
+    if search is not None:
+        value = value + search
+    if allowed is not None and allowed.any():
+        value = np.where(allowed, value, -np.inf)
     if energy is None or slack <= 0.0:
         return int(np.argmax(value))
     slack *= hold_confidence(belief, vehicle, heading, camera, horizon)
@@ -197,6 +209,19 @@ def detection_chance(
         )
     chance = 1.0 - miss @ w  # (A^H,), first action the slowest index
     return np.asarray(chance.reshape(N_ACTIONS, -1).max(axis=1), dtype=np.float64)
+
+
+def collision_risk(
+    belief: WhaleBelief, vehicle: Cell, heading: int, radius: int
+) -> NDArray[np.float64]:
+    """For each simple action a, the belief's chance that the whale, one step on (each
+    particle moved along its velocity), is within Chebyshev distance `radius` of the cell
+    a moves to: sum_i w_i [|cell(a) - round(p_i + v_i)|_inf <= radius]."""
+    delta, _ = action_effect(np.arange(N_ACTIONS), heading)
+    nxt = np.asarray(vehicle, dtype=np.int64) + delta  # (A, 3)
+    whale = np.rint(belief.pos + belief.vel).astype(np.int64)  # (n, 3)
+    near = np.abs(nxt[:, None, :] - whale[None, :, :]).max(axis=-1) <= radius
+    return np.asarray(near @ belief.w, dtype=np.float64)
 
 
 def hold_confidence(

@@ -197,6 +197,15 @@ class WorldModel:
     def lose_whale(self) -> None:
         self.whale = None
 
+    def predicted_whale(self, step: int) -> Cell | None:
+        """Where the whale most probably is at `step`: the belief's mean cell when the
+        mission keeps a belief (it goes on filtering after the track is given up), else
+        the sightings' straight-line prediction; None when nothing is known."""
+        b = self.whale_belief
+        if b is not None and b.started:
+            return b.cell()
+        return None if self.whale is None else self.whale.predict(step)
+
     # ---------------------------------------------------------------- queries
     def is_blocked(self, cell: Cell) -> bool:
         return cell in self.blocked or not self.grid.contains(cell)
