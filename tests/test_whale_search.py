@@ -267,3 +267,22 @@ def test_qmdp_adds_the_search_term_and_keeps_to_the_allowed_actions() -> None:
     assert got == order[1]
     none = np.zeros(N_ACTIONS, dtype=bool)  # nothing allowed: no constraint
     assert qmdp_action(models, belief, vehicle, heading, camera, 0.0, allowed=none) == order[0]
+
+
+def test_a_mission_with_the_search_follows_the_whale_safely() -> None:
+    """The search option on (as docs/scenarios.md measures it): the whale is followed to
+    follow_steps, inside the area, without a collision, and the vehicle flies otherwise
+    than with the search off (the search changed decisions)."""
+    from auvplan.sim.runner import run_mission
+
+    on = _with_belief(search_bonus=1000.0, corner_share=0.5, collision_risk=0.05)
+    log = run_mission(on)
+    assert log.outcome == "completed", log.reason
+    assert log.whale is not None and log.whale["tracking_steps"] == 120
+    area = on.spec.mission.area  # type: ignore[union-attr]
+    for r in log.step_records:
+        assert r.whale_cell != r.cell
+        if r.primitive.startswith("followTarget"):
+            assert all(area.lo[i] <= r.cell[i] <= area.hi[i] for i in range(3))
+    off = run_mission(_with_belief())
+    assert [r.cell for r in log.step_records] != [r.cell for r in off.step_records]

@@ -93,10 +93,12 @@ class BeliefFollower(WhaleFollower):
         assert camera is not None
         cells = (area.lo, area.hi)
         search = None
-        lose = 1.0 - hold_confidence(
-            belief, vehicle.cell, vehicle.heading, sure(camera), self.settings.look_horizon
-        )
-        if self.settings.search_bonus > 0.0 and lose > 1e-9:
+        lose = 0.0
+        if self.settings.search_bonus > 0.0:
+            lose = 1.0 - hold_confidence(
+                belief, vehicle.cell, vehicle.heading, sure(camera), self.settings.look_horizon
+            )
+        if lose > 1e-9:
             chance = search_chance(
                 belief,
                 self.rng,
@@ -108,7 +110,10 @@ class BeliefFollower(WhaleFollower):
                 cells,
             )
             search = self.settings.search_bonus * lose * chance
-        risk = collision_risk(belief, vehicle.cell, vehicle.heading, SAFETY_RADIUS)
+        allowed = None
+        if self.settings.collision_risk < 1.0:
+            risk = collision_risk(belief, vehicle.cell, vehicle.heading, SAFETY_RADIUS)
+            allowed = risk <= max(self.settings.collision_risk, float(risk.min()))
         return qmdp_action(
             self.models,
             belief,
@@ -121,5 +126,5 @@ class BeliefFollower(WhaleFollower):
             self.mission.energy.step_energy(np.arange(N_ACTIONS), vehicle.heading),
             self.settings.energy_slack,
             search,
-            risk <= max(self.settings.collision_risk, float(risk.min())),
+            allowed,
         )

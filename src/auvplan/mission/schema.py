@@ -336,7 +336,7 @@ class BeliefTrackerSpec(_Strict):
         "much; in [0, 180]",
     )
     corner_share: Probability = Field(
-        default=0.5,
+        default=0.0,
         description="the share of the motion model's turns that are corners: a right angle, "
         "to either side (the rest bend the course by up to turn_deg); in [0, 1]",
     )
@@ -377,7 +377,7 @@ class BeliefTrackerSpec(_Strict):
         "detected over look_horizon steps of the best; 0: the best; in [0, 1e6]",
     )
     search_bonus: Real = Field(
-        default=1000.0,
+        default=0.0,
         ge=0.0,
         le=1e6,
         description="reward units per unit of detection probability: the pull of the "
@@ -398,7 +398,7 @@ class BeliefTrackerSpec(_Strict):
         description="cells; the longest move of a trip of the search; in [0, 15]",
     )
     collision_risk: Probability = Field(
-        default=0.05,
+        default=1.0,
         description="the highest chance, by the belief, that the whale is within the safety "
         "radius of the cell an action moves to, one step on; riskier actions are not "
         "taken (while a safer one exists); 1: no limit; in [0, 1]",
