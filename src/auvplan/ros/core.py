@@ -619,5 +619,8 @@ class AdapterCore:
         if snap.model.whale is not None and course is not None:
             if check_plan(plan, snap.vehicle, snap.model, snap.step, self.mission, self.task):
                 return _Made(plan)  # fails the check: no policy to compute
-            _, record = self.adapter.whale_policy(course, cause, snap.step)
+            v = snap.vehicle
+            _, record = self.adapter.whale_policy(
+                course, cause, snap.step, v.camera_range_factor, v.speed_factor
+            )
         return _Made(plan, record)

@@ -52,7 +52,7 @@ class Simulation:
         self.rng = np.random.default_rng(self.seed)
         self.stepper: Stepper = make_stepper(mission)
         self.truth: WorldTruth = self.stepper.truth
-        self.model: WorldModel = mission.new_world_model()
+        self.model: WorldModel = mission.new_world_model(self.seed)
         self.vehicle: VehicleState = mission.new_vehicle()
         self.adapter = adapter or MissionAdapter(
             mission, seed=self.seed, learning_progress=learning_progress
