@@ -48,7 +48,7 @@ def run(name: str) -> RunLog:
 def test_the_registry_holds_every_primitive_of_the_mission_file() -> None:
     names = PrimitiveSpec.model_json_schema()["properties"]["primitive"]["enum"]
     assert names == list(PRIMITIVES)
-    assert len(names) == 12
+    assert len(names) == 13
     for name, cls in PRIMITIVES.items():
         assert cls.name == name and issubclass(cls, Primitive)
         module = cls.__module__.rsplit(".", 1)[-1]

@@ -24,16 +24,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auvplan.adapter.budget import MB, Region, planning_region, region_of, widening_regions
-from auvplan.adapter.heuristic import pipeline_heuristic
+from auvplan.adapter.heuristic import phase_bound, pipeline_heuristic
+from auvplan.adapter.horizon import stretch_boxes, stretch_region
 from auvplan.adapter.pipeline import (
     PipelineMDP,
     PipelineModelCache,
     PipelineRewardSpec,
     SensorLevels,
+    effective_margin,
     move_energy,
 )
 from auvplan.adapter.record import ReplanRecord
-from auvplan.adapter.search import reaches, search_path
+from auvplan.adapter.search import SearchResult, reaches, search_path
 from auvplan.adapter.whale import WhalePolicies, WhalePolicy, WhaleRewardSpec
 from auvplan.mdp import (
     TabularMDP,
@@ -205,7 +207,8 @@ class MissionAdapter:
         Completeness: a region whose model has no plan is widened (adapter/budget.py), up
         to the whole grid, before the adapter says that no plan reaches the end; when the
         coarse search (adapter/search.py) proves that no path of free cells leads there,
-        it says so at once."""
+        it says so at once. With ``adapter.horizon`` a long route is planned one stretch at
+        a time (adapter/horizon.py); a stretch without a plan gives way to the whole route."""
         t0 = time.perf_counter()
         sensor = self.sensor_levels(vehicle)
         if sensor is None or not vehicle.has("thrusters"):
@@ -213,6 +216,9 @@ class MissionAdapter:
             reason = f"no working means to inspect the pipeline (failed: {', '.join(missing)})"
             return self._infeasible(cause, step, t0, 0, reason)
         cache = self._pipeline_cache()
+        ahead = self._plan_stretch(cache, model, vehicle, sensor, phase, cause, step, t0)
+        if ahead is not None:
+            return ahead
         region, refusal = self._region(cache, model, sensor, phase, vehicle.cell)
         if region is None:
             return self._infeasible(cause, step, t0, 0, refusal)
@@ -223,6 +229,43 @@ class MissionAdapter:
                 cache, region, result, model, vehicle, sensor, phase, cause, step, t0
             )
         return result
+
+    def _plan_stretch(
+        self,
+        cache: PipelineModelCache,
+        model: WorldModel,
+        vehicle: VehicleState,
+        sensor: SensorLevels,
+        phase: int,
+        cause: str,
+        step: int,
+        t0: float,
+    ) -> ReplanResult | None:
+        """The plan of the next stretch (adapter/horizon.py), or the proof that no plan
+        exists; None when the whole route is to be planned instead (no horizon set, or the
+        stretch does not fit the memory limit or has no plan)."""
+        margin = effective_margin(self.spec.planning_margin, sensor)
+        if self.spec.horizon is None or margin is None:
+            return None
+        found = search_path(cache.grid, model, cache.pipeline, phase, vehicle.cell, sensor.view)
+        if found.unreachable is not None:
+            return self._infeasible(cause, step, t0, 0, _no_path_reason(found, vehicle.cell))
+        K = 2 if model.has_currents() else 1
+        grid, pipe, h = cache.grid, cache.pipeline, self.spec.horizon
+
+        def exit_value(p: int, cell: Cell) -> float:  # gamma h(p, W): adapter/horizon.py
+            w = np.asarray([cell], dtype=np.int64)
+            g = cache.gamma
+            return g * float(phase_bound(pipe, sensor, cache.rewards, cache.energy, g, K, p, w)[0])
+
+        boxes, cut = stretch_boxes(
+            grid, pipe, phase, vehicle.cell, margin, found, h, model.blocked, exit_value
+        )
+        region = stretch_region(boxes, margin, K, self.spec, cut)
+        if region.bytes > self.spec.memory_limit_mb * MB:
+            return None
+        result, widen = self._plan_in(cache, region, model, vehicle, sensor, phase, cause, step, t0)
+        return None if widen else result
 
     def _plan_in(
         self,
@@ -248,8 +291,8 @@ class MissionAdapter:
             ), True
         warm = self._warm if self._warm_key == cache.key else None
         seed = self.seed + self._calls
-        h = None
-        if self.spec.algorithm in GOAL_DIRECTED:
+        h = None  # a stretch ends at a waypoint, not at the heuristic's goals: VI solves it
+        if self.spec.algorithm in GOAL_DIRECTED and not region.ahead:
             K = pm.mdp.next_state.shape[2]
             h = pipeline_heuristic(pm, cache.rewards, cache.energy, K)
         left = self._time_left(t0)
@@ -289,14 +332,7 @@ class MissionAdapter:
         budget stopped the widening, or even the whole grid has none."""
         found = search_path(cache.grid, model, cache.pipeline, phase, vehicle.cell, sensor.view)
         if found.unreachable is not None:
-            goal = (
-                "the entrance" if found.unreachable == 0 else f"the end of leg {found.unreachable}"
-            )
-            reason = (
-                f"no plan exists in the world model: no path of cells not known to be "
-                f"blocked leads from the vehicle's cell {vehicle.cell} to {goal} of the pipeline"
-            )
-            return self._retag(last, t0, reason)
+            return self._retag(last, t0, _no_path_reason(found, vehicle.cell))
         K = 2 if model.has_currents() else 1
         tried = {_boxes_key(region.boxes)}
         rungs = widening_regions(
@@ -383,7 +419,7 @@ class MissionAdapter:
             )
             return self._infeasible(cause, step, t0, n, reason, sol, note), False
         phases = [p for p, _ in _phases(pm, steps)]
-        plan = pipeline_plan(planned, phases, sensor.name)
+        plan = pipeline_plan(planned, phases, sensor.name, region.ahead)
         record = self._record(cause, step, t0, n, len(plan.primitives), True, sol, note)
         return ReplanResult(plan, record, sensor=sensor.name), False
 
@@ -580,6 +616,16 @@ def rollout(
     return out if term[s] else None
 
 
+def _no_path_reason(found: SearchResult, cell: Cell) -> str:
+    """Why no plan exists when the coarse search reached no goal (adapter/search.py)."""
+    p = found.unreachable
+    goal = "the entrance" if p == 0 else f"the end of leg {p}"
+    return (
+        f"no plan exists in the world model: no path of cells not known to be "
+        f"blocked leads from the vehicle's cell {cell} to {goal} of the pipeline"
+    )
+
+
 def _boxes_key(boxes: list[Any]) -> tuple[object, ...]:
     return tuple((b.phase, b.lo, b.hi, b.goal) for b in boxes)
 
@@ -621,8 +667,12 @@ def planned_steps(
     return out
 
 
-def pipeline_plan(planned: list[PlannedStep], phases: list[int], sensor: str) -> Plan:
-    """Group planned simple actions into primitives: depth, goto, trackPipeline, hover."""
+def pipeline_plan(
+    planned: list[PlannedStep], phases: list[int], sensor: str, ahead: bool = False
+) -> Plan:
+    """Group planned simple actions into primitives: depth, goto, trackPipeline, hover;
+    then surface, or planAhead when the plan covers only a stretch of the route (`ahead`,
+    adapter/horizon.py)."""
     prims: list[Primitive] = []
     for step, phase in zip(planned, phases, strict=True):
         kind = _kind(step.action, phase)
@@ -633,7 +683,7 @@ def pipeline_plan(planned: list[PlannedStep], phases: list[int], sensor: str) ->
             prims.append(make_primitive(kind, {}, [step], sensor_of))
     for p in prims:
         _set_params(p)
-    prims.append(make_primitive("surface"))
+    prims.append(make_primitive("planAhead" if ahead else "surface"))
     return Plan(prims, source="adapter")
 
 

@@ -101,13 +101,25 @@ class Region:
     bytes: int
     shrunk: bool
     widened: bool = False
+    #: a receding horizon's stretch (adapter/horizon.py): "cut" (it ends at a waypoint),
+    #: "rest" (the rest of the route, in its search path's boxes), "" (none)
+    horizon: str = ""
+
+    @property
+    def ahead(self) -> bool:
+        """Does the region end at a waypoint, so that its plan ends with planAhead?"""
+        return self.horizon == "cut"
 
     @property
     def n_states(self) -> int:
         return self.boxes[-1].offset + self.boxes[-1].n_states + 1
 
     def describe(self) -> str:
-        """ "" for the configured region, else what was made smaller or wider."""
+        """ "" for the configured region, else what was made smaller or wider, or the
+        stretch of a receding horizon."""
+        if self.horizon:
+            to = f"stretch to {self.boxes[-1].goal}" if self.ahead else "rest of the route"
+            return f"horizon: {to}, margin {self.margin} ({self.n_states} states)"
         if not (self.shrunk or self.widened):
             return ""
         margin = "the whole grid" if self.margin is None else f"margin {self.margin}"

@@ -48,18 +48,39 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from auvplan.adapter.pipeline import _A, _H, PipelineMDP, PipelineRewardSpec
+from auvplan.adapter.pipeline import _A, _H, PipelineMDP, PipelineRewardSpec, SensorLevels
 from auvplan.vehicle import EnergyModel
 from auvplan.world.grid import N_HEADINGS
-from auvplan.world.objects import PipelineSegment
+from auvplan.world.objects import Pipeline, PipelineSegment
 
 
 def pipeline_heuristic(
     pm: PipelineMDP, rewards: PipelineRewardSpec, energy: EnergyModel, K: int
 ) -> NDArray[np.float64]:
     """h (S,) of the module docstring for the pipeline MDP `pm` (K successors a step)."""
-    gamma = pm.mdp.gamma
-    sensor, segs = pm.sensor, pm.pipeline.segments
+    h = np.zeros(pm.mdp.n_states)
+    for box in pm.boxes:
+        val = phase_bound(
+            pm.pipeline, pm.sensor, rewards, energy, pm.mdp.gamma, K, box.phase, box.cells()
+        )
+        h[box.offset : box.offset + box.n_states] = np.repeat(val, N_HEADINGS)
+    h[pm.done] = 0.0
+    return h
+
+
+def phase_bound(
+    pipeline: Pipeline,
+    sensor: SensorLevels,
+    rewards: PipelineRewardSpec,
+    energy: EnergyModel,
+    gamma: float,
+    K: int,
+    p: int,
+    cells: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """h of the module docstring at the states (p, c) of the given `cells` (n, 3), any
+    heading: the upper bound of the value of the rest of the route from there."""
+    segs = pipeline.segments
     m = 2 if K >= 2 else 1
     top = float(sensor.levels[0])
     sigma_out = float(sensor.lost) + max(0.0, -top)
@@ -67,41 +88,31 @@ def pipeline_heuristic(
     e_min = rewards.energy_per_wh * float(np.min(energy.step_energy(_A, _H)))
     L = [s.length for s in segs]
     steps = [max(1, -(-L[0] // m))] + [max(1, -(-max(0, n - sensor.view) // m)) for n in L[1:]]
-    tail_steps = [sum(steps[p:]) for p in range(len(L) + 1)]  # the legs after phase p
-    tail_track = [abs(top) * sum(L[p:]) for p in range(len(L) + 1)]
-    h = np.zeros(pm.mdp.n_states)
     completion = max(0.0, rewards.completion)
 
     def G(n: NDArray[np.int64]) -> NDArray[np.float64]:
         return np.asarray((1.0 - gamma**n) / (1.0 - gamma), dtype=np.float64)
 
-    for box in pm.boxes:
-        cells = box.cells()
-        p = box.phase
-        excess: NDArray[np.float64] | float = sigma / (1.0 - gamma)
-        if p == 0:
-            dist = np.abs(cells - np.asarray(pm.pipeline.entrance)).sum(axis=1)
-            d = np.maximum(1, -(-dist // m))
-            pos = max(0.0, rewards.entrance) * gamma ** (d - 1.0)
-        else:
-            seg = segs[p - 1]
-            lo, hi = _goal_box(seg, sensor.view)
-            gap = np.maximum(lo - cells, 0) + np.maximum(cells - hi, 0)
-            d = np.maximum(1, -(-gap.sum(axis=1) // m))
-            u = seg.along(cells)
-            pos = max(top * L[p - 1], 0.0) - top * u
-            k = -(-np.maximum(seg.offset(cells) - sensor.view, 0) // m)
-            out = G(np.maximum(k - 1, 0))
-            excess = sigma_out * out + sigma * (1.0 / (1.0 - gamma) - out)
-        d_end = d + tail_steps[p]
-        val = pos + excess + tail_track[p] + completion * gamma ** (d_end - 1.0)
-        if e_min >= 0.0:
-            val = val - e_min * G(d_end)
-        else:
-            val = val - e_min / (1.0 - gamma)
-        h[box.offset : box.offset + box.n_states] = np.repeat(val, N_HEADINGS)
-    h[pm.done] = 0.0
-    return h
+    excess: NDArray[np.float64] | float = sigma / (1.0 - gamma)
+    if p == 0:
+        dist = np.abs(cells - np.asarray(pipeline.entrance)).sum(axis=1)
+        d = np.maximum(1, -(-dist // m))
+        pos = max(0.0, rewards.entrance) * gamma ** (d - 1.0)
+    else:
+        seg = segs[p - 1]
+        lo, hi = _goal_box(seg, sensor.view)
+        gap = np.maximum(lo - cells, 0) + np.maximum(cells - hi, 0)
+        d = np.maximum(1, -(-gap.sum(axis=1) // m))
+        u = seg.along(cells)
+        pos = max(top * L[p - 1], 0.0) - top * u
+        k = -(-np.maximum(seg.offset(cells) - sensor.view, 0) // m)
+        out = G(np.maximum(k - 1, 0))
+        excess = sigma_out * out + sigma * (1.0 / (1.0 - gamma) - out)
+    d_end = d + sum(steps[p:])  # the legs after phase p
+    val = pos + excess + abs(top) * sum(L[p:]) + completion * gamma ** (d_end - 1.0)
+    if e_min >= 0.0:
+        return np.asarray(val - e_min * G(d_end), dtype=np.float64)
+    return np.asarray(val - e_min / (1.0 - gamma), dtype=np.float64)
 
 
 def _goal_box(seg: PipelineSegment, view: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:

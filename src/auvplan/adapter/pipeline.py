@@ -126,13 +126,16 @@ class PipelineRewardSpec:
 class PhaseBox:
     """The cells of one phase's states: the inclusive box lo..hi, from state `offset` on.
     `goal` is set on an approach piece that is not the last: the waypoint cell that moves
-    the vehicle on to the next piece (None: the phase's own completion)."""
+    the vehicle on to the next piece (None: the phase's own completion). `exit_value` is
+    paid on reaching the goal of the last box when that is a waypoint (a receding
+    horizon's stretch, adapter/horizon.py: the value of the rest of the route)."""
 
     phase: int
     lo: Cell
     hi: Cell
     offset: int
     goal: Cell | None = None
+    exit_value: float = 0.0
 
     @property
     def shape(self) -> Cell:
@@ -460,7 +463,8 @@ def _write_rows(
     """Write the rows of the box cells `rows` (all headings and actions) into the MDP's
     arrays, given every box cell's believed current (push: UNIT_MOVES index, strength).
     Only the box that ends on the entrance earns the entrance reward (not an approach
-    piece that ends on a waypoint)."""
+    piece that ends on a waypoint), and the completion bonus only the box that ends on the
+    pipeline's end; a box that ends on a waypoint pays its `exit_value` there instead."""
     next_state, prob, reward = mdp_arrays
     # E(a, h, current) = e0[h, a] + strength * ek[push, h, a], from the energy model itself
     e_still = np.broadcast_to(energy.step_energy(_A, _H), _MOVE_ID.shape)
@@ -472,7 +476,8 @@ def _write_rows(
         np.broadcast_to(move_energy(energy, _A, _H, None, 0.0, speed_factor), _MOVE_ID.shape)
     )
     tracking = t.along is not None and t.level is not None
-    entrance = rewards.entrance if t.box.goal is None else 0.0
+    entrance = rewards.entrance if t.box.goal is None else t.box.exit_value
+    completion = rewards.completion if t.box.goal is None else t.box.exit_value
     empty = np.zeros(1)
     write_rows(
         rows.astype(np.int64),
@@ -491,7 +496,7 @@ def _write_rows(
         sensor.levels[0],
         sensor.lost,
         entrance,
-        rewards.completion,
+        completion,
         e0,
         ek,
         rewards.energy_per_wh,
@@ -576,7 +581,7 @@ class PipelineModelCache:
             boxes = self.boxes(sensor, first_phase, vehicle)
         K = 2 if model.has_currents() else 1
         f = min(1.0, float(speed_factor))
-        key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal) for b in boxes), K, f)
+        key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal, b.exit_value) for b in boxes), K, f)
         facts = _BoxFacts.of(model, boxes)
         entry = self._entry
         if entry is None or key != self.key or _unblocked(entry.facts, facts):

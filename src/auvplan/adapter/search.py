@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -69,13 +69,15 @@ def block_size(grid: Grid) -> int:
 @dataclass(frozen=True)
 class SearchResult:
     """Per remaining phase, the cells (fine coordinates: the blocks' corner cells, lo and
-    hi) its block path covers; or ``unreachable`` = the phase whose goal no open-block path
-    reaches (then no plan exists)."""
+    hi) its block path covers, and the path itself (``paths``: its blocks in order, from
+    the block where the phase begins); or ``unreachable`` = the phase whose goal no
+    open-block path reaches (then no plan exists)."""
 
     extra: dict[int, list[Cell]]
     unreachable: int | None
     block: int
     expanded: int
+    paths: dict[int, NDArray[np.int64]] = field(default_factory=dict)
 
 
 def goal_box(grid: Grid, pipeline: Pipeline, phase: int, view: int) -> tuple[Cell, Cell]:
@@ -97,10 +99,19 @@ def goal_box(grid: Grid, pipeline: Pipeline, phase: int, view: int) -> tuple[Cel
     return (int(lo[0]), int(lo[1]), int(lo[2])), (int(hi[0]), int(hi[1]), int(hi[2]))
 
 
-def _blocks(
-    grid: Grid, model: WorldModel, f: int
-) -> tuple[NDArray[np.bool_], NDArray[np.int8], NDArray[np.float32]]:
-    """(open, current move id, current strength) of every block."""
+#: The last open-block grid: (occupancy object, its count of blocked cells, f) -> open.
+_OPEN_CACHE: dict[str, tuple[tuple[int, int, int], NDArray[np.bool_]]] = {}
+
+
+def _open_blocks(grid: Grid, model: WorldModel, f: int) -> NDArray[np.bool_]:
+    """Which blocks are open (not every cell known blocked), a fresh array. The last one
+    is kept, keyed on the occupancy object and its count of blocked cells: the world
+    model's occupancy only grows (cells are added, never freed), so an unchanged count is
+    an unchanged map, and a replan does not reduce the whole grid again."""
+    key = (id(model.blocked), len(model.blocked), f)
+    kept = _OPEN_CACHE.get("last")
+    if kept is not None and kept[0] == key:
+        return kept[1].copy()
     shape = tuple(-(-n // f) for n in grid.shape)
     blocked = model.blocked.box((0, 0, 0), (grid.nx - 1, grid.ny - 1, grid.nz - 1))
     if f == 1:
@@ -110,6 +121,16 @@ def _blocks(
         full = np.pad(blocked, pad, constant_values=True)
         every = full.reshape(shape[0], f, shape[1], f, shape[2], f).all(axis=(1, 3, 5))
         open_ = np.logical_not(every)
+    _OPEN_CACHE["last"] = (key, open_)
+    return open_.copy()
+
+
+def _blocks(
+    grid: Grid, model: WorldModel, f: int
+) -> tuple[NDArray[np.bool_], NDArray[np.int8], NDArray[np.float32]]:
+    """(open, current move id, current strength) of every block."""
+    shape = tuple(-(-n // f) for n in grid.shape)
+    open_ = _open_blocks(grid, model, f)
     cur = np.full(shape, NONE, dtype=np.int8)
     strength = np.zeros(shape, dtype=np.float32)
     for c in model.currents:
@@ -139,6 +160,7 @@ def search_path(
     start = np.asarray(vehicle, dtype=np.int64) // f
     open_[start[0], start[1], start[2]] = True  # the vehicle's own block is open
     extra: dict[int, list[Cell]] = {}
+    paths: dict[int, NDArray[np.int64]] = {}
     expanded = 0
     top = np.asarray(grid.shape, dtype=np.int64) - 1
     for p in range(first_phase, len(pipeline.segments) + 1):
@@ -147,13 +169,14 @@ def search_path(
         path, n = _astar(open_, cur, strength, start, glo.astype(np.int64), ghi.astype(np.int64))
         expanded += int(n)
         if path.shape[0] == 0:
-            return SearchResult(extra, p, f, expanded)
+            return SearchResult(extra, p, f, expanded, paths)
         cells_lo = path * f
         cells_hi = np.minimum(path * f + f - 1, top)
         both = cells_lo if f == 1 else np.concatenate([cells_lo, cells_hi])
         extra[p] = [(int(a), int(b), int(c)) for a, b, c in both]
+        paths[p] = path
         start = path[-1]
-    return SearchResult(extra, None, f, expanded)
+    return SearchResult(extra, None, f, expanded, paths)
 
 
 @njit(cache=True)

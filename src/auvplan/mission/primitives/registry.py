@@ -14,6 +14,7 @@ from auvplan.mission.primitives.goto import Goto
 from auvplan.mission.primitives.heading import Heading
 from auvplan.mission.primitives.hover import Hover
 from auvplan.mission.primitives.initialize_vehicle import InitializeVehicle
+from auvplan.mission.primitives.plan_ahead import PlanAhead
 from auvplan.mission.primitives.stop_vehicle import StopVehicle
 from auvplan.mission.primitives.surface import Surface
 from auvplan.mission.primitives.track_pipeline import TrackPipeline
@@ -37,6 +38,7 @@ PRIMITIVES: dict[str, type[Primitive]] = {
         EmergencySurface,
         StopVehicle,
         Alarm,
+        PlanAhead,
     )
 }
 """Every primitive class by its name (thesis 4.2, after JUNIOR 2014), in the order the
