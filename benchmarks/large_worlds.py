@@ -2,16 +2,20 @@
 pipelines and a counter-flow (and, at 200, a charted obstacle) larger than any fixed
 planning margin, closed loop (sim/runner.py), each adapter side by side:
 
-* ``adapter`` -- the mission adapter as it is: the planning box around each phase, widened
-  when it has no plan (adapter/budget.py, adapter/search.py), value_iteration / gauss_seidel
-  / lrtdp / lao_star;
+* ``adapter, horizon H`` -- the mission adapter with ``adapter.horizon: H`` (HORIZON cells):
+  the route planned one stretch at a time along the coarse search's path
+  (adapter/horizon.py), the whole route as its fallback;
+* ``adapter`` -- the mission adapter planning the whole route: the planning box around each
+  phase, widened when it has no plan (adapter/budget.py, adapter/search.py),
+  value_iteration / gauss_seidel / lrtdp / lao_star;
 * ``fixed box`` -- the same adapter without widening (``MissionAdapter.widening = False``):
   the adapter of before, which surfaced when the way round lay outside its box;
 * ``whole grid`` -- ``planning_margin: null``: every phase on the whole grid, given a time
   cap of WHOLE_CAP_S (``did not finish in N s`` when it runs past it).
 
-On 120^3 every algorithm runs; on the larger worlds gauss_seidel (the fastest there) against
-the two peers.
+On 120^3 every algorithm runs; on the larger worlds gauss_seidel (the fastest there), with
+and without the horizon, against the two peers. ``--only TEXT`` runs the rows whose adapter
+label contains TEXT.
 
 Every world's counter-flow holds the vehicle in place (strength 1) and is unknown until
 felt; the way round is over it or beside it, farther than the margin (6 cells): at 120^3 it
@@ -25,8 +29,9 @@ fifty cells out of the camera's view is worth less than hovering, and every adap
 finds no plan).
 
 Each run is a fresh subprocess, so its peak resident memory (VmHWM) is its own. Columns:
-outcome, steps, replans, first plan (the initial plan's seconds), replan median and p95
-(the later calls), the largest model (states), peak RSS, wall time.
+outcome, steps, replans, first plan (the initial plan's seconds), replan median, p95 and
+max (the later calls), the largest model (states), the calls planned in a widened region
+and in a stretch of the horizon, the energy used, peak RSS, wall time.
 
 Run: ``python -m benchmarks.large_worlds`` (``--quick``: 120^3 only), or the suite
 ``large_worlds`` of ``python -m benchmarks.run --only large_worlds``.
@@ -44,6 +49,9 @@ from benchmarks.common import Config, Row, register_suite
 
 #: The time cap of the whole-grid peer, seconds.
 WHOLE_CAP_S = 120.0
+
+#: The receding horizon of the ``adapter, horizon`` rows, cells.
+HORIZON = 32
 
 LONG = {
     "gamma": 0.999,
@@ -113,7 +121,10 @@ print(json.dumps({
     "replan median ms": 1000 * float(np.median(later)) if later else None,
     "replan p95 ms": 1000 * float(np.percentile(later, 95)) if later else None,
     "largest model": max((r.n_states for r in log.adapter_calls), default=0),
+    "replan max ms": 1000 * max(later) if later else None,
     "widened": sum(r.region.startswith("widened") for r in log.adapter_calls),
+    "stretches": sum(r.region.startswith("horizon: stretch") for r in log.adapter_calls),
+    "energy Wh": log.energy_used_wh,
     "peak RSS GB": peak_rss_gb(), "wall s": wall,
 }))
 """
@@ -143,7 +154,11 @@ def peers(quick: bool, name: str = "120^3") -> list[tuple[str, dict[str, Any], b
     """Every adapter on 120^3; on the larger worlds the fastest one there (gauss_seidel)
     against the two peers (the others' replans are slower per 120^3 already)."""
     big = name != "120^3"
+    gs_h = {"algorithm": "gauss_seidel", "horizon": HORIZON}
+    vi_h = {"algorithm": "value_iteration", "horizon": HORIZON}
     out: list[tuple[str, dict[str, Any], bool]] = [
+        (f"adapter, horizon {HORIZON}, gauss_seidel", gs_h, True),
+        (f"adapter, horizon {HORIZON}, value_iteration", vi_h, True),
         ("adapter, value_iteration", {"algorithm": "value_iteration"}, True),
         ("adapter, gauss_seidel", {"algorithm": "gauss_seidel"}, True),
         ("adapter, lrtdp", {"algorithm": "lrtdp"}, True),
@@ -151,9 +166,9 @@ def peers(quick: bool, name: str = "120^3") -> list[tuple[str, dict[str, Any], b
         ("whole grid, gauss_seidel", {"algorithm": "gauss_seidel", "planning_margin": None}, True),
     ]
     if big:
-        return [out[1], *out[3:]]
+        return [out[0], out[3], *out[5:]]
     if not quick:
-        out.insert(3, ("adapter, lao_star", {"algorithm": "lao_star"}, True))
+        out.insert(5, ("adapter, lao_star", {"algorithm": "lao_star"}, True))
     return out
 
 
@@ -186,11 +201,14 @@ register_suite(
 
 
 def main(argv: list[str]) -> None:
-    names = [a for a in argv if not a.startswith("--")]
+    only = argv[argv.index("--only") + 1] if "--only" in argv else ""
+    names = [a for a in argv if not a.startswith("--") and a != only]
     quick = "--quick" in argv
     todo = names or (["120^3"] if quick else ["120^3", "200x200x60", "500x500x100"])
     for name in todo:
         for label, adapter, widening in peers(quick, name):
+            if only not in label:
+                continue
             cap = WHOLE_CAP_S if adapter.get("planning_margin", 6) is None else 1200.0
             row = _rounded(run_one(name, adapter, widening, cap))
             print(json.dumps({"world": name, "adapter": label, **row}), flush=True)

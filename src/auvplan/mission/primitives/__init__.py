@@ -19,6 +19,7 @@ capabilities it needs and the mission kinds it belongs in, and runs through one 
 | emergencySurface |  | (none: it must always run) | climb to z = 0, end mission |
 | stopVehicle |  |  | stop: mode stopped |
 | alarm |  |  | report failed capabilities |
+| planAhead |  |  | ask the adapter for the next stretch of the route |
 """
 
 from auvplan.mission.primitives.base import (

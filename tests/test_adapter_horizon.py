@@ -1,0 +1,147 @@
+"""The receding horizon (``adapter.horizon``, adapter/horizon.py): a long route planned one
+stretch at a time along the coarse search's path, each plan ending with planAhead, and the
+whole-route planner as its fallback."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pytest
+
+from auvplan.adapter.adapter import MissionAdapter, rollout, solve
+from auvplan.adapter.heuristic import phase_bound
+from auvplan.adapter.horizon import stretch_boxes, stretch_region
+from auvplan.adapter.search import search_path
+from auvplan.errors import AuvplanError
+from auvplan.mission.mission import load_mission
+from auvplan.mission.primitives.plan_ahead import PlanAhead
+from auvplan.mission.schema import parse_mission
+from auvplan.sim.runner import run_mission
+from auvplan.vehicle import Mode
+from test_adapter_scale import mission_of, wall_data
+
+
+def still_water(**adapter: Any) -> dict[str, Any]:
+    data = wall_data(**adapter)
+    data["currents"] = []
+    return data
+
+
+def first_plan(data: dict[str, Any]) -> Any:
+    mission = mission_of(data)
+    adapter = MissionAdapter(mission)
+    vehicle = mission.new_vehicle()
+    vehicle.mode = Mode.RUNNING
+    return adapter.replan_pipeline(mission.new_world_model(), vehicle, 0, "initial plan", 0)
+
+
+def test_a_long_route_is_planned_one_stretch_at_a_time_ending_with_plan_ahead() -> None:
+    whole, ahead = first_plan(still_water()), first_plan(still_water(horizon=16))
+    assert whole.plan is not None and ahead.plan is not None
+    assert whole.plan.primitives[-1].name == "surface"
+    assert isinstance(ahead.plan.primitives[-1], PlanAhead)
+    assert ahead.record.region.startswith("horizon: stretch to")
+    assert ahead.record.n_states < whole.record.n_states
+    assert 16 <= ahead.plan.n_steps < whole.plan.n_steps
+    # in still water the stretch is the start of the whole route: the same first steps
+    steps = lambda r: [s for p in r.plan.primitives for s in (p.steps or [])]  # noqa: E731
+    assert steps(ahead)[:10] == steps(whole)[:10]
+
+
+def test_a_short_rest_of_the_route_is_planned_to_the_end() -> None:
+    result = first_plan(still_water(horizon=100))
+    assert result.plan is not None and result.plan.primitives[-1].name == "surface"
+    assert result.record.region.startswith("horizon: rest of the route")
+
+
+@pytest.fixture(scope="module")
+def whole_route_round_the_wall() -> Any:
+    return run_mission(mission_of(wall_data()))
+
+
+@pytest.mark.parametrize("algorithm", ["value_iteration", "lao_star"])
+def test_the_mission_round_the_wall_completes_stretch_by_stretch(
+    algorithm: str, whole_route_round_the_wall: Any
+) -> None:
+    """As the whole-route planner does, for no more energy and the same inspection (the
+    part of the leg under the counter-flow cannot be tracked by either)."""
+    log = run_mission(mission_of(wall_data(horizon=16, algorithm=algorithm)))
+    assert log.outcome == "completed", log.reason
+    regions = [r.region for r in log.adapter_calls]
+    assert sum(r.startswith("horizon: stretch") for r in regions) >= 3
+    assert all(r.feasible for r in log.adapter_calls)
+    whole = whole_route_round_the_wall
+    assert whole.outcome == "completed"
+    assert log.pipeline["inspected_fraction"] >= whole.pipeline["inspected_fraction"]
+    assert log.energy_used_wh <= whole.energy_used_wh
+
+
+def test_in_still_water_the_stretches_cost_what_the_whole_route_costs() -> None:
+    whole = run_mission(mission_of(still_water()))
+    ahead = run_mission(mission_of(still_water(horizon=16)))
+    assert whole.outcome == ahead.outcome == "completed"
+    assert ahead.energy_used_wh <= 1.02 * whole.energy_used_wh
+    causes = [r.cause for r in ahead.adapter_calls[1:]]
+    assert causes and all("planAhead" in c for c in causes), "replans only at the stretch ends"
+
+
+def test_the_exit_value_keeps_a_stretch_of_a_leg_from_hovering_past_its_waypoint() -> None:
+    """Without the exit value the progress reward stops at the waypoint, and the best plan
+    of the stretch tracks past it and hovers at its box's edge: no plan ends."""
+    mission = mission_of(still_water(horizon=16))
+    adapter = MissionAdapter(mission)
+    model = mission.new_world_model()
+    sensor = adapter.sensor_levels(mission.new_vehicle())
+    assert sensor is not None and mission.pipeline is not None
+    cache = adapter._pipeline_cache()
+    cell, phase = (8, 20, 18), 1  # on the leg, 27 cells from its end
+    found = search_path(mission.grid, model, mission.pipeline, phase, cell, sensor.view)
+
+    def bound(p: int, w: Any) -> float:
+        h = phase_bound(
+            mission.pipeline, sensor, cache.rewards, cache.energy, cache.gamma, 1, p, np.array([w])
+        )
+        return cache.gamma * float(h[0])
+
+    boxes, cut = stretch_boxes(
+        mission.grid, mission.pipeline, phase, cell, 7, found, 16, model.blocked, bound
+    )
+    assert cut and boxes[-1].goal is not None and boxes[-1].exit_value > 0
+    assert boxes[-1].goal == (24, 20, 18), "16 cells along the leg"
+    reached = {}
+    for name, bxs in (("with", boxes), ("without", [replace(b, exit_value=0.0) for b in boxes])):
+        pm = cache.mdp(model, sensor, phase, cell, bxs)
+        sol = solve(pm.mdp, adapter.spec, 0, 0)
+        reached[name] = rollout(pm.mdp, sol.policy, pm.encode(phase, cell, 1), 400) is not None
+    assert reached == {"with": True, "without": False}
+    assert stretch_region(boxes, 7, 1, adapter.spec, cut).ahead
+
+
+def test_where_no_plan_exists_the_horizon_says_so_at_once() -> None:
+    data = still_water(horizon=16)
+    data["world"]["obstacles"] = [{"lo": [10, 0, 0], "hi": [10, 39, 19]}]  # shore to shore
+    log = run_mission(mission_of(data))
+    assert log.outcome == "aborted"
+    assert "no plan exists" in log.reason and "no path" in log.reason, log.reason
+    assert log.adapter_calls[0].n_states == 0, "proved by the coarse search alone"
+
+
+def test_without_the_replanner_a_stretch_ends_in_an_emergency_surface() -> None:
+    log = run_mission(mission_of(still_water(horizon=16)), replan=False)
+    assert log.outcome == "failed"
+    assert "planAhead" in log.reason and "no replanner" in log.reason, log.reason
+    assert log.trajectory[-1][2] == 0
+
+
+def test_the_bundled_scenarios_plan_the_whole_route() -> None:
+    mission = load_mission("pipeline-current")
+    assert mission.spec.adapter.horizon is None
+
+
+@pytest.mark.parametrize("value", [0, 7, 100_001, 1.5, "far"])
+def test_a_horizon_out_of_range_is_refused_naming_the_field(value: object) -> None:
+    data = still_water(horizon=value)
+    with pytest.raises(AuvplanError, match=r"adapter\.horizon"):
+        parse_mission(data, "test.yaml")
