@@ -397,6 +397,7 @@ class _BoxTables:
     done: NDArray[np.bool_]
     advance_base: NDArray[np.int64]
     last: bool
+    sealed: NDArray[np.bool_] | None = None  # the cells known blocked: terminal states
 
 
 def _neighbours(
@@ -621,10 +622,11 @@ class PipelineModelCache:
                 arrays,
                 speed_factor,
             )
-        next_state[-1], prob[-1], reward[-1] = S - 1, 0.0, 0.0
-        prob[-1, :, 0] = 1.0
         terminal = np.zeros(S, dtype=bool)
-        terminal[-1] = True
+        for t, f in zip(tables, facts, strict=True):
+            t.sealed = np.zeros(len(t.cells), dtype=bool)
+            _seal(t, f.blocked.ravel(), arrays, terminal)
+        _seal_states(np.array([S - 1]), arrays, terminal)
         mdp = TabularMDP(next_state, prob, reward, self.gamma, terminal, ACTION_NAMES)
         self.rows_rebuilt = S - 1
         return _Entry(PipelineMDP(mdp, boxes, self.pipeline, sensor), tables, facts)
@@ -649,6 +651,9 @@ class PipelineModelCache:
                 rows_nbr = np.flatnonzero(_near(fresh, 1))
                 t.nbr[rows_nbr] = _neighbours(t.box, new.blocked, t.cells[rows_nbr])
                 changed |= _near(fresh, 2)
+                _seal(t, fresh.ravel(), arrays, mdp.terminal_mask)
+            if t.sealed is not None:
+                changed &= ~t.sealed  # terminal: stays absorbing
             rows = np.flatnonzero(changed)
             if len(rows) == 0:
                 continue
@@ -665,6 +670,34 @@ class PipelineModelCache:
             )
             self.rows_rebuilt += len(rows) * N_HEADINGS
         entry.facts = facts
+
+
+def _seal(
+    t: _BoxTables,
+    cells: NDArray[np.bool_],
+    mdp_arrays: tuple[NDArray[np.integer[Any]], NDArray[np.float64], NDArray[np.float64]],
+    terminal: NDArray[np.bool_],
+) -> None:
+    """Make the states of the box cells `cells` (a flat mask) terminal: every move into a
+    blocked cell is refused, so no state reaches them, and as terminal states their value is
+    0 at once (an obstacle's inside cannot reach `done`: its values would converge at rate
+    gamma, the slowest part of a solve). The table keeps them in `sealed`."""
+    assert t.sealed is not None
+    t.sealed |= cells
+    local = np.flatnonzero(cells)[:, None] * N_HEADINGS + np.arange(N_HEADINGS)
+    _seal_states((t.box.offset + local).ravel(), mdp_arrays, terminal)
+
+
+def _seal_states(
+    idx: NDArray[np.integer[Any]],
+    mdp_arrays: tuple[NDArray[np.integer[Any]], NDArray[np.float64], NDArray[np.float64]],
+    terminal: NDArray[np.bool_],
+) -> None:
+    """States `idx` absorbing with reward 0 and terminal, in place."""
+    next_state, prob, reward = mdp_arrays
+    next_state[idx], prob[idx], reward[idx] = idx[:, None, None], 0.0, 0.0
+    prob[idx, :, 0] = 1.0
+    terminal[idx] = True
 
 
 def _unblocked(old: list[_BoxFacts], new: list[_BoxFacts]) -> bool:
