@@ -140,21 +140,21 @@ def test_the_search_proves_unreachability_only_without_a_free_path() -> None:
     assert (10, 39, 0) in found.extra[1], "the leg's path goes through the gap"
     lo, hi = goal_box(grid, pipe_of(mission), 1, 2)
     assert lo == (35, 18, 16) and hi == (37, 22, 19)
-    assert block_size(Grid(500, 500, 100)) == 3 and block_size(grid) == 1
+    assert block_size(Grid(500, 500, 100)) == 6 and block_size(grid) == 1
 
 
 def test_a_search_on_blocks_never_calls_a_reachable_goal_unreachable() -> None:
-    # 300 x 300 x 20 = 1.8 M cells: blocks of 2; a one-cell gap in a wall stays open
+    # 300 x 300 x 20 = 1.8 M cells: blocks of 3; a one-cell gap in a wall stays open
     data = wall_data()
     data["world"]["size"] = [300, 300, 20]
     mission = mission_of(data)
     grid = mission.grid
-    assert block_size(grid) == 2
+    assert block_size(grid) == 3
     model = WorldModel(grid, mission.pipeline)
-    model.blocked.add_box((10, 0, 0), (11, 299, 19))  # two cells thick: whole blocks
+    model.blocked.add_box((9, 0, 0), (11, 299, 19))  # three cells thick: whole blocks
     assert search_path(grid, model, pipe_of(mission), 0, (2, 20, 17), 2).unreachable == 1
-    model.blocked.discard((10, 151, 9))  # a tunnel through it, not aligned with the blocks
-    model.blocked.discard((11, 151, 9))
+    for x in (9, 10, 11):  # a tunnel through it, not aligned with the blocks
+        model.blocked.discard((x, 151, 10))
     assert search_path(grid, model, pipe_of(mission), 0, (2, 20, 17), 2).unreachable is None
     thin = WorldModel(grid, mission.pipeline)
     thin.blocked.add_box((11, 0, 0), (11, 299, 19))  # no block all blocked: not a proof

@@ -48,7 +48,7 @@ from auvplan.world.objects import Pipeline
 
 #: The block grid's size at most (cells of the block grid), which bounds the search's
 #: memory (about 14 bytes a block) and time.
-COARSE_CELLS = 1_000_000
+COARSE_CELLS = 125_000
 
 #: Unit moves of the block grid (index = move id), as adapter/pipeline.py's first six.
 MOVES = np.array(
@@ -166,7 +166,8 @@ def search_path(
     for p in range(first_phase, len(pipeline.segments) + 1):
         lo, hi = goal_box(grid, pipeline, p, view)
         glo, ghi = np.asarray(lo) // f, np.asarray(hi) // f
-        path, n = _astar(open_, cur, strength, start, glo.astype(np.int64), ghi.astype(np.int64))
+        glo, ghi = glo.astype(np.int64), ghi.astype(np.int64)
+        path, n = _astar(open_, cur, strength, start, glo, ghi, *_scratch(open_.size))
         expanded += int(n)
         if path.shape[0] == 0:
             return SearchResult(extra, p, f, expanded, paths)
@@ -177,6 +178,22 @@ def search_path(
         paths[p] = path
         start = path[-1]
     return SearchResult(extra, None, f, expanded, paths)
+
+
+#: The search's per-block arrays, kept between calls: (g, parent, stamp, generation).
+_SCRATCH: dict[str, tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], int]] = {}
+
+
+def _scratch(n: int) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], int]:
+    """The A* arrays for `n` blocks and a fresh generation: a block's g and parent hold for
+    this search only where its stamp is the generation (2 g + 1: seen, 2 g + 2: closed), so
+    a search initialises nothing the size of the block grid."""
+    kept = _SCRATCH.get("last")
+    if kept is None or kept[0].size != n:
+        kept = (np.empty(n), np.empty(n, dtype=np.int64), np.zeros(n, dtype=np.int64), 0)
+    g, parent, stamp, gen = kept
+    _SCRATCH["last"] = (g, parent, stamp, gen + 1)
+    return g, parent, stamp, gen + 1
 
 
 @njit(cache=True)
@@ -201,24 +218,24 @@ def _h(x: int, y: int, z: int, glo, ghi) -> float:  # pragma: no cover - compile
 
 
 @njit(cache=True)
-def _astar(open_, cur, strength, start, glo, ghi):  # pragma: no cover - compiled
+def _astar(open_, cur, strength, start, glo, ghi, g, parent, stamp, gen):  # pragma: no cover
     """A* on the block grid from `start` to any block of the box glo..ghi; returns the
-    path's blocks (n, 3), empty when none is reachable, and the blocks expanded."""
+    path's blocks (n, 3), empty when none is reachable, and the blocks expanded. `g`,
+    `parent`, `stamp`: scratch arrays (see _scratch), valid where stamp >= 2 gen + 1."""
     nx, ny, nz = open_.shape
-    n = nx * ny * nz
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, dtype=np.int64)
-    closed = np.zeros(n, dtype=np.bool_)
+    seen, done = 2 * gen + 1, 2 * gen + 2
     s = (start[0] * ny + start[1]) * nz + start[2]
     g[s] = 0.0
+    parent[s] = -1
+    stamp[s] = seen
     heap = [(_h(start[0], start[1], start[2], glo, ghi), s)]
     expanded = 0
     goal = -1
     while len(heap) > 0:
         _, u = heapq.heappop(heap)
-        if closed[u]:
+        if stamp[u] == done:
             continue
-        closed[u] = True
+        stamp[u] = done
         expanded += 1
         x, yz = divmod(u, ny * nz)
         y, z = divmod(yz, nz)
@@ -247,10 +264,11 @@ def _astar(open_, cur, strength, start, glo, ghi):  # pragma: no cover - compile
             if not open_[a, b, e]:
                 continue
             v = (a * ny + b) * nz + e
-            if closed[v]:
+            if stamp[v] == done:
                 continue
             nd = g[u] + _cost(c, st, m)
-            if nd < g[v]:
+            if stamp[v] != seen or nd < g[v]:
+                stamp[v] = seen
                 g[v] = nd
                 parent[v] = u
                 heapq.heappush(heap, (nd + _h(a, b, e, glo, ghi), v))

@@ -45,6 +45,10 @@ class BelievedCurrent:
     cells: set[Cell] = field(default_factory=set)
     pushes: dict[Cell, float] = field(default_factory=dict)
     visits: dict[Cell, int] = field(default_factory=dict)
+    _records: int = field(default=0, init=False, repr=False, compare=False)
+    _field: tuple[object, tuple[NDArray[np.int64], NDArray[np.float64]]] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
 
     @property
     def strength(self) -> float:
@@ -55,13 +59,26 @@ class BelievedCurrent:
         return self.pushes.get(cell, 0) / n if n else self.strength
 
     def record(self, cell: Cell, pushed: bool, amount: float = 1.0) -> None:
+        self._records += 1
         self.visits[cell] = self.visits.get(cell, 0) + 1
         if pushed:
             self.pushes[cell] = self.pushes.get(cell, 0) + amount
 
     def field(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """The believed cells, sorted (m, 3), and each one's strength, at least
-        MIN_BELIEVED_STRENGTH."""
+        MIN_BELIEVED_STRENGTH (read-only arrays). The last answer is kept until a step is
+        recorded or the cells change (they only grow: a believed cell is never dropped), so
+        the planner's several reads of one replan sort the cells once."""
+        key = (id(self.cells), len(self.cells), self._records)
+        if self._field is not None and self._field[0] == key:
+            return self._field[1]
+        out = self._computed_field()
+        for a in out:
+            a.setflags(write=False)
+        self._field = (key, out)
+        return out
+
+    def _computed_field(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         cells = sorted(self.cells)
         default = self.strength  # for believed cells not visited yet
         measured = [
