@@ -9,7 +9,8 @@ Actions: the seven simple actions (forward, backward, turn left/right, up, down,
 
 Transitions: the action's move (a move out of the grid or into a cell the world model knows
 to be blocked leaves the vehicle in place), then, inside a current the model believes in,
-a push one cell along its direction with the believed strength as probability (K = 2).
+a push one cell along its direction with the believed strength as probability (K = 2
+successors a row when the boxes hold a believed current, else K = 1).
 Leg j is done when the vehicle reaches the leg's end (projection at the end, within the
 sensor's view); the approach is done on reaching the entrance point.
 
@@ -580,10 +581,10 @@ class PipelineModelCache:
         speed factor `speed_factor` (module docstring; part of the key)."""
         if boxes is None:
             boxes = self.boxes(sensor, first_phase, vehicle)
-        K = 2 if model.has_currents() else 1
+        facts = _BoxFacts.of(model, boxes)
+        K = 2 if any(bool(x.strength.any()) for x in facts) else 1  # a current in the boxes
         f = min(1.0, float(speed_factor))
         key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal, b.exit_value) for b in boxes), K, f)
-        facts = _BoxFacts.of(model, boxes)
         entry = self._entry
         if entry is None or key != self.key or _unblocked(entry.facts, facts):
             self._entry = self._build(boxes, facts, K, sensor, f)
