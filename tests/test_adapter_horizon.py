@@ -7,12 +7,10 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
-import numpy as np
 import pytest
 
 from auvplan.adapter.adapter import MissionAdapter, rollout, solve
-from auvplan.adapter.heuristic import phase_bound
-from auvplan.adapter.horizon import stretch_boxes, stretch_region
+from auvplan.adapter.horizon import exit_values, stretch_boxes, stretch_region
 from auvplan.adapter.search import search_path
 from auvplan.errors import AuvplanError
 from auvplan.mission.mission import load_mission
@@ -98,13 +96,7 @@ def test_the_exit_value_keeps_a_stretch_of_a_leg_from_hovering_past_its_waypoint
     cache = adapter._pipeline_cache()
     cell, phase = (8, 20, 18), 1  # on the leg, 27 cells from its end
     found = search_path(mission.grid, model, mission.pipeline, phase, cell, sensor.view)
-
-    def bound(p: int, w: Any) -> float:
-        h = phase_bound(
-            mission.pipeline, sensor, cache.rewards, cache.energy, cache.gamma, 1, p, np.array([w])
-        )
-        return cache.gamma * float(h[0])
-
+    bound = exit_values(mission.pipeline, sensor, cache.rewards, cache.energy, cache.gamma, 1)
     boxes, cut = stretch_boxes(
         mission.grid, mission.pipeline, phase, cell, 7, found, 16, model.blocked, bound
     )

@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auvplan.adapter.budget import MB, Region, planning_region, region_of, widening_regions
-from auvplan.adapter.heuristic import phase_bound, pipeline_heuristic
-from auvplan.adapter.horizon import stretch_boxes, stretch_region
+from auvplan.adapter.heuristic import pipeline_heuristic
+from auvplan.adapter.horizon import exit_values, stretch_boxes, stretch_region
 from auvplan.adapter.pipeline import (
     PipelineMDP,
     PipelineModelCache,
@@ -252,14 +252,9 @@ class MissionAdapter:
             return self._infeasible(cause, step, t0, 0, _no_path_reason(found, vehicle.cell))
         K = 2 if model.has_currents() else 1
         grid, pipe, h = cache.grid, cache.pipeline, self.spec.horizon
-
-        def exit_value(p: int, cell: Cell) -> float:  # gamma h(p, W): adapter/horizon.py
-            w = np.asarray([cell], dtype=np.int64)
-            g = cache.gamma
-            return g * float(phase_bound(pipe, sensor, cache.rewards, cache.energy, g, K, p, w)[0])
-
+        value = exit_values(pipe, sensor, cache.rewards, cache.energy, cache.gamma, K)
         boxes, cut = stretch_boxes(
-            grid, pipe, phase, vehicle.cell, margin, found, h, model.blocked, exit_value
+            grid, pipe, phase, vehicle.cell, margin, found, h, model.blocked, value
         )
         region = stretch_region(boxes, margin, K, self.spec, cut)
         if region.bytes > self.spec.memory_limit_mb * MB:

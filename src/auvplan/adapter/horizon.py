@@ -49,8 +49,18 @@ from dataclasses import replace
 import numpy as np
 
 from auvplan.adapter.budget import Region, model_bytes
-from auvplan.adapter.pipeline import PhaseBox, _cell, _free_near, _grown_box, phase_boxes
+from auvplan.adapter.heuristic import phase_bound
+from auvplan.adapter.pipeline import (
+    PhaseBox,
+    PipelineRewardSpec,
+    SensorLevels,
+    _cell,
+    _free_near,
+    _grown_box,
+    phase_boxes,
+)
 from auvplan.adapter.search import SearchResult
+from auvplan.vehicle import EnergyModel
 from auvplan.world.grid import Cell, Grid
 from auvplan.world.objects import Pipeline
 from auvplan.world.occupancy import Occupancy
@@ -121,6 +131,23 @@ def waypoint(
     else:
         dist = pipeline.segments[phase - 1].offset(cells)
     return _free_near(_cell(cells[int(np.argmin(dist))]), margin, blocked)
+
+
+def exit_values(
+    pipeline: Pipeline,
+    sensor: SensorLevels,
+    rewards: PipelineRewardSpec,
+    energy: EnergyModel,
+    gamma: float,
+    K: int,
+) -> Callable[[int, Cell], float]:
+    """The exit value gamma h(p, W) of the module docstring, as a function of (p, W)."""
+
+    def value(p: int, cell: Cell) -> float:
+        w = np.asarray([cell], dtype=np.int64)
+        return gamma * float(phase_bound(pipeline, sensor, rewards, energy, gamma, K, p, w)[0])
+
+    return value
 
 
 def stretch_region(boxes: list[PhaseBox], margin: int, K: int, spec: object, cut: bool) -> Region:
