@@ -10,7 +10,8 @@ Actions: the seven simple actions (forward, backward, turn left/right, up, down,
 Transitions: the action's move (a move out of the grid or into a cell the world model knows
 to be blocked leaves the vehicle in place), then, inside a current the model believes in,
 a push one cell along its direction with the believed strength as probability (K = 2
-successors a row when the boxes hold a believed current, else K = 1).
+successors a row when the boxes hold a believed current, else K = 1). The states of the
+cells known blocked are terminal (absorbing, value 0): no move enters them.
 Leg j is done when the vehicle reaches the leg's end (projection at the end, within the
 sensor's view); the approach is done on reaching the entrance point.
 
