@@ -10,10 +10,15 @@ each leg: within the sensor's view of the leg's end, at or past it), with the co
 move out of a block b along unit move m
 
     c(b, m) = 1                          outside a current, or with it
-            = 1 + strength / 2           across it
-            = 1 / max(1 - strength, 1e-3)  against it (a full counter-flow: ~1000 moves)
+            = 1 / max(1 - strength, 1e-3)  against it or across it (a full counter-flow:
+                                           ~1000 moves)
 
-in block moves, and the heuristic the L1 distance in blocks to the goal box (consistent,
+in block moves: inside a current of strength p every step is pushed one cell along the flow
+with probability p, so a move across it drifts p cells downstream on average, which cost
+p / (1 - p) moves against the flow to win back: 1 + p / (1 - p) = 1 / (1 - p), the price of
+a move against it (pricing a crossing at 1 + p / 2 led the receding horizon's stretches
+through walls of believed counter-flow, probe after probe). The heuristic is the L1
+distance in blocks to the goal box (consistent,
 since every move costs at least 1), so A* returns a least-cost block path.
 
 Three uses:
@@ -204,7 +209,7 @@ def _cost(cur: int, strength: float, m: int) -> float:
         return 1.0
     if (m // 2) == (cur // 2):  # the opposite move: against the flow
         return 1.0 / max(1.0 - strength, 1e-3)
-    return 1.0 + 0.5 * strength
+    return 1.0 / max(1.0 - strength, 1e-3)  # across: the drift won back against it
 
 
 @njit(cache=True)
