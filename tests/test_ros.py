@@ -666,11 +666,20 @@ def test_metric_poses_path_and_markers_in_rviz_frames(
     _, st = status.wait_for(lambda d: d["cell"] == [5, 5, 10], node=node)
     assert st["heading"] == "N" and tuple(st["position_m"]) == to_m((5, 5, 10), s)
 
-    # an obstacle on the plan and a current felt: both in ~markers, and a new ~path
+    # an obstacle on the plan and a current felt, in metres of the frame: both in
+    # ~markers, and a new ~path
     perception = _publisher(rospy_client, node.topic("perception"))
     blocked = [[19, 11, 26], [19, 12, 26]]
-    perception.publish(_fault(json.dumps({"type": "obstacle", "cells": blocked})))
-    drift = {"type": "drift", "origin": [5, 5, 10], "cell": [5, 6, 10], "direction": [0, 1, 0]}
+    points = [[v + 1.0 for v in to_m(c, s)] for c in blocked]  # 1 m off the centres
+    perception.publish(_fault(json.dumps({"type": "obstacle", "points": points})))
+    north = [0.0, 0.0, 0.0]
+    north[north_axis] = 0.5  # 0.5 m/s north: a full push of a 5 m cell in a 10 s step
+    drift = {
+        "type": "drift",
+        "origin": list(to_m((5, 5, 10), s)),
+        "position": list(to_m((5, 6, 10), s)),
+        "current_mps": north,
+    }
     perception.publish(_fault(json.dumps(drift)))
     _, shown = markers.wait_for(
         lambda d: any(m["ns"] == "currents" for m in d["markers"]), node=node
@@ -697,3 +706,109 @@ def test_metric_poses_path_and_markers_in_rviz_frames(
     assert max(abs(a - b) for a, b in zip(start, to_m((5, 6, 10), s), strict=True)) <= s
     on_path = {tuple(w["cell"]) for w in plan["waypoints"]}
     assert not on_path & {tuple(c) for c in blocked}
+
+
+# ---------------------------------------------------------------------- closed loop
+@pytest.mark.parametrize(
+    ("mission_name", "outcome"),
+    [("pipeline-current", "completed"), ("pipeline-sensor-loss", "aborted")],
+)
+def test_a_continuous_mission_flown_through_the_node_ends_as_in_process(
+    rospy_client: Any,
+    start_node: Any,
+    listeners: Any,
+    continuous_log: Any,
+    mission_name: str,
+    outcome: str,
+) -> None:
+    """The continuous simulator flies a mission closed loop over the node's topics
+    (auvplan.ros.sim_bridge over wiring.RosNodeLink): it publishes odometry in metres, the
+    drift felt and the events' faults; the node publishes every plan, and the vehicle flies
+    their waypoints. The outcome and its reason are the in-process run's, and the replans
+    the in-process run made happened here too, each a plan of the node's."""
+    from auvplan.mission.mission import load_mission
+    from auvplan.ros.sim_bridge import BridgedSimulation
+    from auvplan.ros.wiring import RosNodeLink, load_ros
+    from auvplan.sim.runner import run_mission
+
+    mission = load_mission(mission_name)
+    reference = (
+        continuous_log
+        if mission_name == "pipeline-current"
+        else run_mission(mission, dynamics="continuous")
+    )
+    assert reference.outcome == outcome  # the scenario's thesis outcome, in process
+    node, plans = _started(start_node, listeners, f"_mission:={mission_name}", "_frame_id:=map")
+    link = RosNodeLink(load_ros(), f"/{node.name}", "map", timeout_s=TIMEOUT, budget_s=120.0)
+    try:
+        sim = BridgedSimulation(mission, link)
+        log = sim.run()
+    finally:
+        link.close()
+    assert node.proc.poll() is None, node.stderr()
+    assert (log.outcome, log.reason) == (reference.outcome, reference.reason)
+    assert log.surfaced and log.dynamics == "continuous"
+    assert len(log.replans) >= len(reference.replans) >= 1
+    for r in reference.replans:  # the in-process replans, by what caused them
+        assert any(b.cause.split(",")[0] == r.cause.split(",")[0] for b in log.replans), r.cause
+    # every plan flown is one the node published on ~plan, in sequence order
+    flown = [p.seq for p in sim.node_adapter.plans]
+    assert flown[0] == 1 and flown == sorted(set(flown))
+    assert len(flown) == len(log.adapter_calls) == len(log.replans) + 1
+    published = {m["seq"]: m for _, m in plans.messages}
+    for p in sim.node_adapter.plans:
+        assert published[p.seq]["primitives"] == p.primitives
+    print(
+        f"{mission_name}: {log.steps} steps, {len(log.replans)} replans flown "
+        f"(in process {len(reference.replans)}), {max(published)} plans published"
+    )
+    status = link.status
+    assert status is not None and sum(v["rejected"] for v in status.inputs.values()) == 0
+    assert status.inputs["~odom"]["accepted"] == log.steps  # one pose a step, in metres
+
+
+def _ros_sim(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess[str]:
+    """`auvplan ros-sim ARGS` against this session's roscore (its environment)."""
+    cmd = [sys.executable, "-c", "from auvplan.cli import main; main()", "ros-sim", *args]
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        pytest.fail(f"auvplan ros-sim did not end in {timeout} s: {exc.stderr!r}")
+
+
+def test_ros_sim_flies_the_nodes_mission_from_the_command_line(
+    start_node: Any, listeners: Any
+) -> None:
+    """`auvplan ros-sim --node NAME` reads the node's mission and frame from the parameter
+    server and flies it: pipeline-sensor-loss ends in the emergency surface, exit code 1,
+    the run log as JSON; a node that is not there is exit code 2 with a message."""
+    node, _ = _started(
+        start_node, listeners, "_mission:=pipeline-sensor-loss", "_frame_id:=odom_ned"
+    )
+    r = _ros_sim("--node", node.name, "--json", "--timeout", str(TIMEOUT))
+    assert r.returncode == 1, r.stderr
+    log = json.loads(r.stdout)
+    assert log["scenario"] == "pipeline-sensor-loss" and log["dynamics"] == "continuous"
+    assert log["outcome"] == "aborted" and "no working means to inspect" in log["reason"]
+    assert log["surfaced"] is True
+    assert node.proc.poll() is None, node.stderr()
+    wrong = _ros_sim("--node", node.name, "--mission", "pipeline-current")
+    assert wrong.returncode == 2 and "plans for 'pipeline-sensor-loss'" in wrong.stderr
+    missing = _ros_sim("--node", "/nobody_here")
+    assert missing.returncode == 2, missing.stderr
+    assert "no mission adapter node /nobody_here" in missing.stderr
+    assert "Traceback" not in missing.stderr + wrong.stderr
+
+
+def test_the_simulated_vehicles_link_gives_up_in_time(rospy_client: Any) -> None:
+    """Every wait of RosNodeLink ends: at its timeout, or at the run's budget."""
+    from auvplan.ros.sim_bridge import BridgeError
+    from auvplan.ros.wiring import RosNodeLink, load_ros
+
+    for kw, words in (
+        ({"timeout_s": 0.5}, "no answer from /nobody_1 in 0.5 s: the node subscribed to"),
+        ({"timeout_s": 20.0, "budget_s": 0.5}, "the run used up its 0.5 s on /nobody_2"),
+    ):
+        with pytest.raises(BridgeError) as info:  # the budget's message, not the timeout's
+            RosNodeLink(load_ros(), f"/nobody_{1 if 'budget_s' not in kw else 2}", "map", **kw)
+        assert words in str(info.value)

@@ -92,6 +92,7 @@ def solve(
     progress: Callable[[int], None] | None = None,
     time_limit_s: float | None = None,
     heuristic: NDArray[np.float64] | None = None,
+    blocks: NDArray[np.int64] | None = None,
 ) -> Solution:
     """Solve with the configured algorithm of auvplan.mdp (adapter settings `spec`);
     `progress` receives the steps done by a learner (planners ignore it); `time_limit_s`
@@ -100,7 +101,11 @@ def solve(
     The goal-directed planners (``lrtdp``, ``lao_star``) solve from `start` with the
     admissible `heuristic` (adapter/heuristic.py); their policy is -1 on the states they
     never reached. Without a heuristic (the whale MDP, whose policy is needed on every
-    state) they are replaced by value iteration with symmetric Gauss-Seidel sweeps."""
+    state) they are replaced by value iteration with symmetric Gauss-Seidel sweeps.
+
+    `blocks` (the pipeline MDP's boxes, PipelineMDP.block_starts) lets ``value_iteration``
+    solve the model block by block from the last before its sweeps of every state
+    (mdp.value_iteration's `blocks`: the same stopping rule and bound)."""
     alg, t = spec.algorithm, time_limit_s
     if alg in GOAL_DIRECTED and heuristic is not None:
         if alg == "lrtdp":
@@ -109,7 +114,7 @@ def solve(
             g = lao_star(mdp, start, heuristic, epsilon=spec.epsilon, time_limit_s=t)
         return Solution(g.policy, g.V, g.iterations, g.stopped_by == TIME_LIMIT)
     if alg in ("value_iteration", "gauss_seidel", *GOAL_DIRECTED):
-        kw: dict[str, Any] = {"V0": V0}
+        kw: dict[str, Any] = {"V0": V0, "blocks": blocks}
         if alg != "value_iteration":  # symmetric sweeps, warm or from a lower bound of V*
             start_v = V0 if alg == "gauss_seidel" and V0 is not None else GS_START
             kw = {"variant": "symmetric-gauss-seidel", "V0": start_v}
@@ -291,7 +296,10 @@ class MissionAdapter:
             K = pm.mdp.next_state.shape[2]
             h = pipeline_heuristic(pm, cache.rewards, cache.energy, K)
         left = self._time_left(t0)
-        sol = solve(pm.mdp, self.spec, s0, seed, warm, self._progress(), left, heuristic=h)
+        blocks = pm.block_starts
+        sol = solve(
+            pm.mdp, self.spec, s0, seed, warm, self._progress(), left, heuristic=h, blocks=blocks
+        )
         self._calls += 1
         self._warm, self._warm_key = sol.V, cache.key
         return self._pipeline_result(pm, sol, s0, model, vehicle, sensor, region, cause, step, t0)
@@ -522,7 +530,12 @@ class MissionAdapter:
 
     # ------------------------------------------------------------------ whale
     def whale_policy(
-        self, course: Course, cause: str, step: int, range_factor: float = 1.0
+        self,
+        course: Course,
+        cause: str,
+        step: int,
+        range_factor: float = 1.0,
+        speed_factor: float = 1.0,
     ) -> tuple[WhalePolicy, ReplanRecord]:
         """The following policy for a planned whale course (world/whale_course.py), within
         adapter.time_budget_s (a budget that runs out leaves the greedy policy of the values
@@ -540,9 +553,13 @@ class MissionAdapter:
         range still covers (adapter/whale.py). Policies are kept per view; the library is
         solved at the first view only, a later view solves the courses asked for (warm-
         started from the same course at the view before), so a visibility ramp that
-        re-plans every few steps costs one solve a replan."""
+        re-plans every few steps costs one solve a replan.
+
+        `speed_factor` is the vehicle's (a thruster loss): forward moves are planned at their
+        slowed energy E_f (adapter/whale.py); the policies are kept per speed factor too."""
         t0 = time.perf_counter()
         bank = self._whale_bank()
+        bank.set_speed_factor(speed_factor)
         bank.set_visibility(range_factor)
         first = not bank.has_solved()
         sol, policy = self._whale_solve(bank, course.direction, course.speed, t0)

@@ -83,6 +83,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+# at import, not in _near: loading scipy.ndimage takes ~90 ms, which would fall into the
+# first replan after an obstacle is detected
+from scipy.ndimage import maximum_filter
+
 from auvplan.adapter._build_kernel import box_neighbours, write_rows
 from auvplan.mdp import TabularMDP
 from auvplan.vehicle import EnergyModel
@@ -184,6 +188,13 @@ class PipelineMDP:
     @property
     def done(self) -> int:
         return self.mdp.n_states - 1
+
+    @property
+    def block_starts(self) -> NDArray[np.int64]:
+        """The first state of each box, then the `done` state: blocks no transition leaves
+        for an earlier one (a phase moves on only to the next box, and `done` absorbs), so
+        value iteration may solve them from the last (mdp.value_iteration's `blocks`)."""
+        return np.array([b.offset for b in self.boxes] + [self.done], dtype=np.int64)
 
     def encode(self, phase: int, cell: Cell, heading: int) -> int:
         """The state of (phase, cell, heading): in the first of the phase's boxes that holds
@@ -711,8 +722,6 @@ def _near(mask: NDArray[np.bool_], radius: int) -> NDArray[np.bool_]:
     """Flat mask of the cells of a box within Chebyshev `radius` of a True cell of `mask`
     (the box's own (nx, ny, nz) mask)."""
     if radius > 0 and mask.any():
-        from scipy.ndimage import maximum_filter
-
         mask = maximum_filter(mask, size=2 * radius + 1, mode="constant", cval=False)
     return mask.ravel()
 
