@@ -11,7 +11,7 @@ import pytest
 
 from auvplan.adapter.adapter import MissionAdapter, rollout, solve
 from auvplan.adapter.horizon import exit_values, stretch_boxes, stretch_region
-from auvplan.adapter.search import search_path
+from auvplan.adapter.search import block_size, search_path
 from auvplan.errors import AuvplanError
 from auvplan.mission.mission import load_mission
 from auvplan.mission.primitives.plan_ahead import PlanAhead
@@ -137,3 +137,29 @@ def test_a_horizon_out_of_range_is_refused_naming_the_field(value: object) -> No
     data = still_water(horizon=value)
     with pytest.raises(AuvplanError, match=r"adapter\.horizon"):
         parse_mission(data, "test.yaml")
+
+
+def test_a_stretch_without_a_way_through_gives_way_to_the_whole_route() -> None:
+    """A wall one cell thick, charted, with one gap far from the leg: at blocks of 2 cells
+    the coarse search sees it open everywhere (no block is all blocked) and leads the
+    stretch straight into it; that stretch has no plan, and the whole route, widened,
+    finds the gap."""
+    data = still_water(horizon=16, gamma=0.999, max_plan_steps=5000)
+    data["world"] = {"size": [60, 60, 40], "start": [2, 30, 37], "start_heading": "E"}
+    data["mission"]["pipeline"] = [[5, 30, 38], [55, 30, 38]]
+    data["mission"]["rewards"] = {"completion": 1000.0}
+    data["world"]["obstacles"] = [  # x = 21, but for the gap y 18..19, z 36..39
+        {"lo": [21, 20, 0], "hi": [21, 59, 39]},
+        {"lo": [21, 0, 0], "hi": [21, 19, 35]},
+        {"lo": [21, 0, 36], "hi": [21, 17, 39]},
+    ]
+    data["max_steps"] = 1500
+    mission = mission_of(data)
+    assert block_size(mission.grid) == 2
+    log = run_mission(mission)
+    assert log.outcome == "completed", log.reason
+    regions = [r.region for r in log.adapter_calls]
+    assert any(r.startswith("horizon: stretch") for r in regions)
+    assert any(r.startswith("widened") for r in regions), "the fallback planned the route"
+    through = [c for c in log.trajectory if c[0] == 21]
+    assert through and all(18 <= c[1] <= 19 and c[2] >= 36 for c in through), "by the gap"
