@@ -9,7 +9,9 @@ Actions: the seven simple actions (forward, backward, turn left/right, up, down,
 
 Transitions: the action's move (a move out of the grid or into a cell the world model knows
 to be blocked leaves the vehicle in place), then, inside a current the model believes in,
-a push one cell along its direction with the believed strength as probability (K = 2).
+a push one cell along its direction with the believed strength as probability (K = 2
+successors a row when the boxes hold a believed current, else K = 1). The states of the
+cells known blocked are terminal (absorbing, value 0): no move enters them.
 Leg j is done when the vehicle reaches the leg's end (projection at the end, within the
 sensor's view); the approach is done on reaching the entrance point.
 
@@ -130,13 +132,16 @@ class PipelineRewardSpec:
 class PhaseBox:
     """The cells of one phase's states: the inclusive box lo..hi, from state `offset` on.
     `goal` is set on an approach piece that is not the last: the waypoint cell that moves
-    the vehicle on to the next piece (None: the phase's own completion)."""
+    the vehicle on to the next piece (None: the phase's own completion). `exit_value` is
+    paid on reaching the goal of the last box when that is a waypoint (a receding
+    horizon's stretch, adapter/horizon.py: the value of the rest of the route)."""
 
     phase: int
     lo: Cell
     hi: Cell
     offset: int
     goal: Cell | None = None
+    exit_value: float = 0.0
 
     @property
     def shape(self) -> Cell:
@@ -405,6 +410,7 @@ class _BoxTables:
     done: NDArray[np.bool_]
     advance_base: NDArray[np.int64]
     last: bool
+    sealed: NDArray[np.bool_] | None = None  # the cells known blocked: terminal states
 
 
 def _neighbours(
@@ -471,7 +477,8 @@ def _write_rows(
     """Write the rows of the box cells `rows` (all headings and actions) into the MDP's
     arrays, given every box cell's believed current (push: UNIT_MOVES index, strength).
     Only the box that ends on the entrance earns the entrance reward (not an approach
-    piece that ends on a waypoint)."""
+    piece that ends on a waypoint), and the completion bonus only the box that ends on the
+    pipeline's end; a box that ends on a waypoint pays its `exit_value` there instead."""
     next_state, prob, reward = mdp_arrays
     # E(a, h, current) = e0[h, a] + strength * ek[push, h, a], from the energy model itself
     e_still = np.broadcast_to(energy.step_energy(_A, _H), _MOVE_ID.shape)
@@ -483,7 +490,8 @@ def _write_rows(
         np.broadcast_to(move_energy(energy, _A, _H, None, 0.0, speed_factor), _MOVE_ID.shape)
     )
     tracking = t.along is not None and t.level is not None
-    entrance = rewards.entrance if t.box.goal is None else 0.0
+    entrance = rewards.entrance if t.box.goal is None else t.box.exit_value
+    completion = rewards.completion if t.box.goal is None else t.box.exit_value
     empty = np.zeros(1)
     write_rows(
         rows.astype(np.int64),
@@ -502,7 +510,7 @@ def _write_rows(
         sensor.levels[0],
         sensor.lost,
         entrance,
-        rewards.completion,
+        completion,
         e0,
         ek,
         rewards.energy_per_wh,
@@ -585,10 +593,10 @@ class PipelineModelCache:
         speed factor `speed_factor` (module docstring; part of the key)."""
         if boxes is None:
             boxes = self.boxes(sensor, first_phase, vehicle)
-        K = 2 if model.has_currents() else 1
-        f = min(1.0, float(speed_factor))
-        key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal) for b in boxes), K, f)
         facts = _BoxFacts.of(model, boxes)
+        K = 2 if any(bool(x.strength.any()) for x in facts) else 1  # a current in the boxes
+        f = min(1.0, float(speed_factor))
+        key = (sensor, first_phase, tuple((b.lo, b.hi, b.goal, b.exit_value) for b in boxes), K, f)
         entry = self._entry
         if entry is None or key != self.key or _unblocked(entry.facts, facts):
             self._entry = self._build(boxes, facts, K, sensor, f)
@@ -627,10 +635,11 @@ class PipelineModelCache:
                 arrays,
                 speed_factor,
             )
-        next_state[-1], prob[-1], reward[-1] = S - 1, 0.0, 0.0
-        prob[-1, :, 0] = 1.0
         terminal = np.zeros(S, dtype=bool)
-        terminal[-1] = True
+        for t, f in zip(tables, facts, strict=True):
+            t.sealed = np.zeros(len(t.cells), dtype=bool)
+            _seal(t, f.blocked.ravel(), arrays, terminal)
+        _seal_states(np.array([S - 1]), arrays, terminal)
         mdp = TabularMDP(next_state, prob, reward, self.gamma, terminal, ACTION_NAMES)
         self.rows_rebuilt = S - 1
         return _Entry(PipelineMDP(mdp, boxes, self.pipeline, sensor), tables, facts)
@@ -655,6 +664,9 @@ class PipelineModelCache:
                 rows_nbr = np.flatnonzero(_near(fresh, 1))
                 t.nbr[rows_nbr] = _neighbours(t.box, new.blocked, t.cells[rows_nbr])
                 changed |= _near(fresh, 2)
+                _seal(t, fresh.ravel(), arrays, mdp.terminal_mask)
+            if t.sealed is not None:
+                changed &= ~t.sealed  # terminal: stays absorbing
             rows = np.flatnonzero(changed)
             if len(rows) == 0:
                 continue
@@ -671,6 +683,34 @@ class PipelineModelCache:
             )
             self.rows_rebuilt += len(rows) * N_HEADINGS
         entry.facts = facts
+
+
+def _seal(
+    t: _BoxTables,
+    cells: NDArray[np.bool_],
+    mdp_arrays: tuple[NDArray[np.integer[Any]], NDArray[np.float64], NDArray[np.float64]],
+    terminal: NDArray[np.bool_],
+) -> None:
+    """Make the states of the box cells `cells` (a flat mask) terminal: every move into a
+    blocked cell is refused, so no state reaches them, and as terminal states their value is
+    0 at once (an obstacle's inside cannot reach `done`: its values would converge at rate
+    gamma, the slowest part of a solve). The table keeps them in `sealed`."""
+    assert t.sealed is not None
+    t.sealed |= cells
+    local = np.flatnonzero(cells)[:, None] * N_HEADINGS + np.arange(N_HEADINGS)
+    _seal_states((t.box.offset + local).ravel(), mdp_arrays, terminal)
+
+
+def _seal_states(
+    idx: NDArray[np.integer[Any]],
+    mdp_arrays: tuple[NDArray[np.integer[Any]], NDArray[np.float64], NDArray[np.float64]],
+    terminal: NDArray[np.bool_],
+) -> None:
+    """States `idx` absorbing with reward 0 and terminal, in place."""
+    next_state, prob, reward = mdp_arrays
+    next_state[idx], prob[idx], reward[idx] = idx[:, None, None], 0.0, 0.0
+    prob[idx, :, 0] = 1.0
+    terminal[idx] = True
 
 
 def _unblocked(old: list[_BoxFacts], new: list[_BoxFacts]) -> bool:

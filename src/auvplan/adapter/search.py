@@ -10,10 +10,15 @@ each leg: within the sensor's view of the leg's end, at or past it), with the co
 move out of a block b along unit move m
 
     c(b, m) = 1                          outside a current, or with it
-            = 1 + strength / 2           across it
-            = 1 / max(1 - strength, 1e-3)  against it (a full counter-flow: ~1000 moves)
+            = 1 / max(1 - strength, 1e-3)  against it or across it (a full counter-flow:
+                                           ~1000 moves)
 
-in block moves, and the heuristic the L1 distance in blocks to the goal box (consistent,
+in block moves: inside a current of strength p every step is pushed one cell along the flow
+with probability p, so a move across it drifts p cells downstream on average, which cost
+p / (1 - p) moves against the flow to win back: 1 + p / (1 - p) = 1 / (1 - p), the price of
+a move against it (pricing a crossing at 1 + p / 2 led the receding horizon's stretches
+through walls of believed counter-flow, probe after probe). The heuristic is the L1
+distance in blocks to the goal box (consistent,
 since every move costs at least 1), so A* returns a least-cost block path.
 
 Three uses:
@@ -35,7 +40,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -48,7 +53,7 @@ from auvplan.world.objects import Pipeline
 
 #: The block grid's size at most (cells of the block grid), which bounds the search's
 #: memory (about 14 bytes a block) and time.
-COARSE_CELLS = 1_000_000
+COARSE_CELLS = 125_000
 
 #: Unit moves of the block grid (index = move id), as adapter/pipeline.py's first six.
 MOVES = np.array(
@@ -69,13 +74,15 @@ def block_size(grid: Grid) -> int:
 @dataclass(frozen=True)
 class SearchResult:
     """Per remaining phase, the cells (fine coordinates: the blocks' corner cells, lo and
-    hi) its block path covers; or ``unreachable`` = the phase whose goal no open-block path
-    reaches (then no plan exists)."""
+    hi) its block path covers, and the path itself (``paths``: its blocks in order, from
+    the block where the phase begins); or ``unreachable`` = the phase whose goal no
+    open-block path reaches (then no plan exists)."""
 
     extra: dict[int, list[Cell]]
     unreachable: int | None
     block: int
     expanded: int
+    paths: dict[int, NDArray[np.int64]] = field(default_factory=dict)
 
 
 def goal_box(grid: Grid, pipeline: Pipeline, phase: int, view: int) -> tuple[Cell, Cell]:
@@ -97,10 +104,19 @@ def goal_box(grid: Grid, pipeline: Pipeline, phase: int, view: int) -> tuple[Cel
     return (int(lo[0]), int(lo[1]), int(lo[2])), (int(hi[0]), int(hi[1]), int(hi[2]))
 
 
-def _blocks(
-    grid: Grid, model: WorldModel, f: int
-) -> tuple[NDArray[np.bool_], NDArray[np.int8], NDArray[np.float32]]:
-    """(open, current move id, current strength) of every block."""
+#: The last open-block grid: (occupancy object, its count of blocked cells, f) -> open.
+_OPEN_CACHE: dict[str, tuple[tuple[int, int, int], NDArray[np.bool_]]] = {}
+
+
+def _open_blocks(grid: Grid, model: WorldModel, f: int) -> NDArray[np.bool_]:
+    """Which blocks are open (not every cell known blocked), a fresh array. The last one
+    is kept, keyed on the occupancy object and its count of blocked cells: the world
+    model's occupancy only grows (cells are added, never freed), so an unchanged count is
+    an unchanged map, and a replan does not reduce the whole grid again."""
+    key = (id(model.blocked), len(model.blocked), f)
+    kept = _OPEN_CACHE.get("last")
+    if kept is not None and kept[0] == key:
+        return kept[1].copy()
     shape = tuple(-(-n // f) for n in grid.shape)
     blocked = model.blocked.box((0, 0, 0), (grid.nx - 1, grid.ny - 1, grid.nz - 1))
     if f == 1:
@@ -110,6 +126,16 @@ def _blocks(
         full = np.pad(blocked, pad, constant_values=True)
         every = full.reshape(shape[0], f, shape[1], f, shape[2], f).all(axis=(1, 3, 5))
         open_ = np.logical_not(every)
+    _OPEN_CACHE["last"] = (key, open_)
+    return open_.copy()
+
+
+def _blocks(
+    grid: Grid, model: WorldModel, f: int
+) -> tuple[NDArray[np.bool_], NDArray[np.int8], NDArray[np.float32]]:
+    """(open, current move id, current strength) of every block."""
+    shape = tuple(-(-n // f) for n in grid.shape)
+    open_ = _open_blocks(grid, model, f)
     cur = np.full(shape, NONE, dtype=np.int8)
     strength = np.zeros(shape, dtype=np.float32)
     for c in model.currents:
@@ -139,21 +165,40 @@ def search_path(
     start = np.asarray(vehicle, dtype=np.int64) // f
     open_[start[0], start[1], start[2]] = True  # the vehicle's own block is open
     extra: dict[int, list[Cell]] = {}
+    paths: dict[int, NDArray[np.int64]] = {}
     expanded = 0
     top = np.asarray(grid.shape, dtype=np.int64) - 1
     for p in range(first_phase, len(pipeline.segments) + 1):
         lo, hi = goal_box(grid, pipeline, p, view)
         glo, ghi = np.asarray(lo) // f, np.asarray(hi) // f
-        path, n = _astar(open_, cur, strength, start, glo.astype(np.int64), ghi.astype(np.int64))
+        glo, ghi = glo.astype(np.int64), ghi.astype(np.int64)
+        path, n = _astar(open_, cur, strength, start, glo, ghi, *_scratch(open_.size))
         expanded += int(n)
         if path.shape[0] == 0:
-            return SearchResult(extra, p, f, expanded)
+            return SearchResult(extra, p, f, expanded, paths)
         cells_lo = path * f
         cells_hi = np.minimum(path * f + f - 1, top)
         both = cells_lo if f == 1 else np.concatenate([cells_lo, cells_hi])
         extra[p] = [(int(a), int(b), int(c)) for a, b, c in both]
+        paths[p] = path
         start = path[-1]
-    return SearchResult(extra, None, f, expanded)
+    return SearchResult(extra, None, f, expanded, paths)
+
+
+#: The search's per-block arrays, kept between calls: (g, parent, stamp, generation).
+_SCRATCH: dict[str, tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], int]] = {}
+
+
+def _scratch(n: int) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], int]:
+    """The A* arrays for `n` blocks and a fresh generation: a block's g and parent hold for
+    this search only where its stamp is the generation (2 g + 1: seen, 2 g + 2: closed), so
+    a search initialises nothing the size of the block grid."""
+    kept = _SCRATCH.get("last")
+    if kept is None or kept[0].size != n:
+        kept = (np.empty(n), np.empty(n, dtype=np.int64), np.zeros(n, dtype=np.int64), 0)
+    g, parent, stamp, gen = kept
+    _SCRATCH["last"] = (g, parent, stamp, gen + 1)
+    return g, parent, stamp, gen + 1
 
 
 @njit(cache=True)
@@ -164,7 +209,7 @@ def _cost(cur: int, strength: float, m: int) -> float:
         return 1.0
     if (m // 2) == (cur // 2):  # the opposite move: against the flow
         return 1.0 / max(1.0 - strength, 1e-3)
-    return 1.0 + 0.5 * strength
+    return 1.0 / max(1.0 - strength, 1e-3)  # across: the drift won back against it
 
 
 @njit(cache=True)
@@ -178,24 +223,24 @@ def _h(x: int, y: int, z: int, glo, ghi) -> float:  # pragma: no cover - compile
 
 
 @njit(cache=True)
-def _astar(open_, cur, strength, start, glo, ghi):  # pragma: no cover - compiled
+def _astar(open_, cur, strength, start, glo, ghi, g, parent, stamp, gen):  # pragma: no cover
     """A* on the block grid from `start` to any block of the box glo..ghi; returns the
-    path's blocks (n, 3), empty when none is reachable, and the blocks expanded."""
+    path's blocks (n, 3), empty when none is reachable, and the blocks expanded. `g`,
+    `parent`, `stamp`: scratch arrays (see _scratch), valid where stamp >= 2 gen + 1."""
     nx, ny, nz = open_.shape
-    n = nx * ny * nz
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, dtype=np.int64)
-    closed = np.zeros(n, dtype=np.bool_)
+    seen, done = 2 * gen + 1, 2 * gen + 2
     s = (start[0] * ny + start[1]) * nz + start[2]
     g[s] = 0.0
+    parent[s] = -1
+    stamp[s] = seen
     heap = [(_h(start[0], start[1], start[2], glo, ghi), s)]
     expanded = 0
     goal = -1
     while len(heap) > 0:
         _, u = heapq.heappop(heap)
-        if closed[u]:
+        if stamp[u] == done:
             continue
-        closed[u] = True
+        stamp[u] = done
         expanded += 1
         x, yz = divmod(u, ny * nz)
         y, z = divmod(yz, nz)
@@ -224,10 +269,11 @@ def _astar(open_, cur, strength, start, glo, ghi):  # pragma: no cover - compile
             if not open_[a, b, e]:
                 continue
             v = (a * ny + b) * nz + e
-            if closed[v]:
+            if stamp[v] == done:
                 continue
             nd = g[u] + _cost(c, st, m)
-            if nd < g[v]:
+            if stamp[v] != seen or nd < g[v]:
+                stamp[v] = seen
                 g[v] = nd
                 parent[v] = u
                 heapq.heappush(heap, (nd + _h(a, b, e, glo, ghi), v))
