@@ -2,11 +2,12 @@
 pipelines and a counter-flow (and, at 200, a charted obstacle) larger than any fixed
 planning margin, closed loop (sim/runner.py), each adapter side by side:
 
-* ``adapter, horizon H`` -- the mission adapter with ``adapter.horizon: H`` (HORIZON cells):
-  the route planned one stretch at a time along the coarse search's path
-  (adapter/horizon.py), the whole route as its fallback;
-* ``adapter`` -- the mission adapter planning the whole route: the planning box around each
-  phase, widened when it has no plan (adapter/budget.py, adapter/search.py),
+* ``adapter, horizon H`` -- the mission adapter as it comes: ``adapter.horizon: auto``,
+  which on these maps (250,000 cells and more) is H = AUTO_HORIZON = 32 cells: the route
+  planned one stretch at a time along the coarse search's path (adapter/horizon.py), the
+  whole route as its fallback;
+* ``adapter, whole route`` -- the mission adapter with ``horizon: null``: the planning box
+  around each phase, widened when it has no plan (adapter/budget.py, adapter/search.py),
   value_iteration / gauss_seidel / lrtdp / lao_star;
 * ``fixed box`` -- the same adapter without widening (``MissionAdapter.widening = False``):
   the adapter of before, which surfaced when the way round lay outside its box;
@@ -45,13 +46,11 @@ import sys
 import time
 from typing import Any
 
+from auvplan.adapter.horizon import AUTO_HORIZON
 from benchmarks.common import Config, Row, register_suite
 
 #: The time cap of the whole-grid peer, seconds.
 WHOLE_CAP_S = 120.0
-
-#: The receding horizon of the ``adapter, horizon`` rows, cells.
-HORIZON = 32
 
 LONG = {
     "gamma": 0.999,
@@ -154,21 +153,26 @@ def peers(quick: bool, name: str = "120^3") -> list[tuple[str, dict[str, Any], b
     """Every adapter on 120^3; on the larger worlds the fastest one there (gauss_seidel)
     against the two peers (the others' replans are slower per 120^3 already)."""
     big = name != "120^3"
-    gs_h = {"algorithm": "gauss_seidel", "horizon": HORIZON}
-    vi_h = {"algorithm": "value_iteration", "horizon": HORIZON}
+    gs_h = {"algorithm": "gauss_seidel"}  # horizon: auto, H = AUTO_HORIZON here
+    vi_h = {"algorithm": "value_iteration"}
+    whole = {"horizon": None}
     out: list[tuple[str, dict[str, Any], bool]] = [
-        (f"adapter, horizon {HORIZON}, gauss_seidel", gs_h, True),
-        (f"adapter, horizon {HORIZON}, value_iteration", vi_h, True),
-        ("adapter, value_iteration", {"algorithm": "value_iteration"}, True),
-        ("adapter, gauss_seidel", {"algorithm": "gauss_seidel"}, True),
-        ("adapter, lrtdp", {"algorithm": "lrtdp"}, True),
-        ("fixed box (no widening), value_iteration", {"algorithm": "value_iteration"}, False),
+        (f"adapter, horizon auto ({AUTO_HORIZON}), gauss_seidel", gs_h, True),
+        (f"adapter, horizon auto ({AUTO_HORIZON}), value_iteration", vi_h, True),
+        ("adapter, whole route, value_iteration", {"algorithm": "value_iteration", **whole}, True),
+        ("adapter, whole route, gauss_seidel", {"algorithm": "gauss_seidel", **whole}, True),
+        ("adapter, whole route, lrtdp", {"algorithm": "lrtdp", **whole}, True),
+        (
+            "fixed box (no widening), value_iteration",
+            {"algorithm": "value_iteration", **whole},
+            False,
+        ),
         ("whole grid, gauss_seidel", {"algorithm": "gauss_seidel", "planning_margin": None}, True),
     ]
     if big:
         return [out[0], out[3], *out[5:]]
     if not quick:
-        out.insert(5, ("adapter, lao_star", {"algorithm": "lao_star"}, True))
+        out.insert(5, ("adapter, whole route, lao_star", {"algorithm": "lao_star", **whole}, True))
     return out
 
 

@@ -10,14 +10,22 @@ from typing import Any
 import pytest
 
 from auvplan.adapter.adapter import MissionAdapter, rollout, solve
-from auvplan.adapter.horizon import exit_values, stretch_boxes, stretch_region
+from auvplan.adapter.horizon import (
+    AUTO_HORIZON,
+    AUTO_MAP_CELLS,
+    exit_values,
+    horizon_cells,
+    stretch_boxes,
+    stretch_region,
+)
 from auvplan.adapter.search import block_size, search_path
 from auvplan.errors import AuvplanError
-from auvplan.mission.mission import load_mission
+from auvplan.mission.mission import bundled_scenarios, load_mission
 from auvplan.mission.primitives.plan_ahead import PlanAhead
 from auvplan.mission.schema import parse_mission
 from auvplan.sim.runner import run_mission
 from auvplan.vehicle import Mode
+from auvplan.world.grid import Grid
 from test_adapter_scale import mission_of, wall_data
 
 
@@ -120,16 +128,37 @@ def test_where_no_plan_exists_the_horizon_says_so_at_once() -> None:
     assert log.adapter_calls[0].n_states == 0, "proved by the coarse search alone"
 
 
-def test_without_the_replanner_a_stretch_ends_in_an_emergency_surface() -> None:
+def test_without_the_replanner_the_whole_route_is_planned_at_once() -> None:
+    """Nothing would plan a next stretch, so the one plan covers the route, to the end."""
     log = run_mission(mission_of(still_water(horizon=16)), replan=False)
+    assert log.outcome == "completed", log.reason
+    assert len(log.adapter_calls) == 1
+    assert not log.adapter_calls[0].region.startswith("horizon"), log.adapter_calls[0].region
+
+
+def test_an_operators_plan_ending_with_plan_ahead_needs_the_replanner() -> None:
+    data = still_water(horizon=16)
+    data["plan"] = [{"primitive": "initializeVehicle"}, {"primitive": "planAhead"}]
+    log = run_mission(mission_of(data), replan=False)
     assert log.outcome == "failed"
     assert "planAhead" in log.reason and "no replanner" in log.reason, log.reason
     assert log.trajectory[-1][2] == 0
 
 
-def test_the_bundled_scenarios_plan_the_whole_route() -> None:
-    mission = load_mission("pipeline-current")
-    assert mission.spec.adapter.horizon is None
+@pytest.mark.parametrize("name", sorted(n for n in bundled_scenarios() if "pipeline" in n))
+def test_the_bundled_scenarios_plan_the_whole_route(name: str) -> None:
+    """``horizon: auto`` (the default) is off on maps under AUTO_MAP_CELLS cells."""
+    mission = load_mission(name)
+    assert mission.spec.adapter.horizon == "auto"
+    assert horizon_cells("auto", mission.grid) is None
+
+
+def test_auto_horizon_on_a_map_of_a_quarter_million_cells() -> None:
+    big = Grid(100, 50, 50)
+    assert big.n_cells == AUTO_MAP_CELLS
+    assert horizon_cells("auto", big) == AUTO_HORIZON
+    assert horizon_cells("auto", Grid(100, 50, 49)) is None
+    assert horizon_cells(None, big) is None and horizon_cells(24, Grid(5, 5, 5)) == 24
 
 
 @pytest.mark.parametrize("value", [0, 7, 100_001, 1.5, "far"])

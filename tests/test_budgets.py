@@ -380,8 +380,12 @@ def test_the_bundled_defaults_fit_both_budgets() -> None:
 
 
 def test_a_tiny_time_budget_on_a_big_world_gives_a_plan_or_says_the_budget_ran_out() -> None:
-    data = pipeline_data(
-        [200, 200, 60], [[100, 100, 55], [140, 100, 55]], time_budget_s=0.05, memory_limit_mb=256
+    data = pipeline_data(  # the whole route: the receding horizon's stretch takes less
+        [200, 200, 60],
+        [[100, 100, 55], [140, 100, 55]],
+        time_budget_s=0.05,
+        memory_limit_mb=256,
+        horizon=None,
     )
     result, seconds = _timed(lambda: replan(data))
     assert seconds < GENEROUS_S
@@ -393,12 +397,18 @@ def test_a_tiny_time_budget_on_a_big_world_gives_a_plan_or_says_the_budget_ran_o
 
 
 def test_a_model_too_big_for_even_the_smallest_region_is_refused() -> None:
-    data = pipeline_data([500, 500, 100], [[250, 250, 55], [400, 250, 55]], memory_limit_mb=16)
+    """The whole route (horizon: null); the receding horizon (auto, on this map) plans its
+    first stretch within the same limit."""
+    pipe = [[250, 250, 55], [400, 250, 55]]
+    data = pipeline_data([500, 500, 100], pipe, memory_limit_mb=16, horizon=None)
     result, seconds = _timed(lambda: replan(data))
     assert seconds < GENEROUS_S
     assert result.plan is None and not result.record.feasible
     assert "adapter.memory_limit_mb = 16" in result.reason
     assert "adapter.planning_margin" in result.reason
+    ahead = replan(pipeline_data([500, 500, 100], pipe, memory_limit_mb=16))
+    assert ahead.plan is not None and ahead.plan.primitives[-1].name == "planAhead"
+    assert ahead.record.region.startswith("horizon: stretch"), ahead.record.region
 
 
 def test_a_model_over_the_memory_limit_is_planned_in_a_corridor_to_the_entrance() -> None:
@@ -491,8 +501,9 @@ data = {
     "mission": {"type": "pipeline_tracking", "pipeline": [[250, 250, 55], [320, 250, 55]]},
     "vehicle": {"battery_wh": 5000},
     "adapter": {"algorithm": "gauss_seidel", "gamma": 0.999, "time_budget_s": 3,
-                "memory_limit_mb": 512, "max_plan_steps": 2000},
+                "memory_limit_mb": 512, "max_plan_steps": 2000, "horizon": None},
 }
+# the whole route (the receding horizon would plan a stretch);
 # the schema caps a file's obstacles at 200,000 cells; the world model does not need it
 mission = Mission(MissionFile.model_validate(data), "middle")
 model = mission.new_world_model()

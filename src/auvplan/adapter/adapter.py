@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from auvplan.adapter.budget import MB, Region, planning_region, region_of, widening_regions
 from auvplan.adapter.heuristic import pipeline_heuristic
-from auvplan.adapter.horizon import exit_values, stretch_boxes, stretch_region
+from auvplan.adapter.horizon import exit_values, horizon_cells, stretch_boxes, stretch_region
 from auvplan.adapter.pipeline import (
     PipelineMDP,
     PipelineModelCache,
@@ -177,11 +177,19 @@ class MissionAdapter:
     widening: bool = True
 
     def __init__(
-        self, mission: Mission, seed: int = 0, learning_progress: ProgressFactory | None = None
+        self,
+        mission: Mission,
+        seed: int = 0,
+        learning_progress: ProgressFactory | None = None,
+        replans: bool = True,
     ) -> None:
+        """`replans`: whether the executive asks again after the initial plan (the run's
+        replanner; off for the no-replanner baseline). Without it a long route is planned
+        whole: nothing would plan the receding horizon's next stretch."""
         self.mission = mission
         self.spec = mission.spec.adapter
         self.seed = seed
+        self.replans = replans
         self.learning_progress = learning_progress
         self._warm: NDArray[np.float64] | None = None
         self._warm_key: object = None
@@ -247,16 +255,17 @@ class MissionAdapter:
         t0: float,
     ) -> ReplanResult | None:
         """The plan of the next stretch (adapter/horizon.py), or the proof that no plan
-        exists; None when the whole route is to be planned instead (no horizon set, or the
-        stretch does not fit the memory limit or has no plan)."""
+        exists; None when the whole route is to be planned instead (no horizon, no replanner,
+        or the stretch does not fit the memory limit or has no plan)."""
         margin = effective_margin(self.spec.planning_margin, sensor)
-        if self.spec.horizon is None or margin is None:
+        h = horizon_cells(self.spec.horizon, cache.grid)
+        if h is None or margin is None or not self.replans:
             return None
         found = search_path(cache.grid, model, cache.pipeline, phase, vehicle.cell, sensor.view)
         if found.unreachable is not None:
             return self._infeasible(cause, step, t0, 0, _no_path_reason(found, vehicle.cell))
         K = 2 if model.has_currents() else 1
-        grid, pipe, h = cache.grid, cache.pipeline, self.spec.horizon
+        grid, pipe = cache.grid, cache.pipeline
         value = exit_values(pipe, sensor, cache.rewards, cache.energy, cache.gamma, K)
         boxes, cut = stretch_boxes(
             grid, pipe, phase, vehicle.cell, margin, found, h, model.blocked, value

@@ -65,6 +65,25 @@ from auvplan.world.grid import Cell, Grid
 from auvplan.world.objects import Pipeline
 from auvplan.world.occupancy import Occupancy
 
+#: ``horizon: auto``: the stretch length, cells, on a map of at least AUTO_MAP_CELLS cells.
+AUTO_HORIZON = 32
+#: ``horizon: auto``: the smallest map (cells) planned with the receding horizon, 63^3. Below
+#: it (the thesis's 30^3 = 27,000 cells) the whole route is planned every call, as it always
+#: was; on a larger map a whole-route replan round a current sweeps 10^5 states and more
+#: (120 x 120 x 60 = 864,000 cells: replans median 43-58 ms, p95 0.27-0.33 s, over the
+#: targets of 50 ms and 0.2 s; docs/performance.md).
+AUTO_MAP_CELLS = 250_000
+
+
+def horizon_cells(setting: int | str | None, grid: Grid) -> int | None:
+    """The horizon H in cells for the mission's ``adapter.horizon`` on `grid`: an int as
+    given; ``null``: None (the whole route); ``auto``: AUTO_HORIZON when the map holds at
+    least AUTO_MAP_CELLS cells, else None."""
+    if setting == "auto":
+        return AUTO_HORIZON if grid.n_cells >= AUTO_MAP_CELLS else None
+    assert setting is None or isinstance(setting, int)
+    return setting
+
 
 def stretch_boxes(
     grid: Grid,

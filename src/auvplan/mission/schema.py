@@ -516,13 +516,12 @@ class AdapterSpec(_Strict):
     planning_margin: Int | None = Field(
         default=6, ge=1, le=500, description="cells; an int in [1, 500], or null: the whole grid"
     )
-    horizon: Int | None = Field(
-        default=None,
-        ge=8,
-        le=100_000,
+    horizon: Annotated[Int, Field(ge=8, le=100_000)] | Literal["auto"] | None = Field(
+        default="auto",
         description="cells of the route planned in full at a time (the receding horizon: "
         "a longer route is planned one stretch at a time along the coarse search's path, "
-        "each plan ending with planAhead); an int in [8, 100,000], or null: the whole route",
+        "each plan ending with planAhead); an int in [8, 100,000], null: the whole route, "
+        "or auto: 32 on a map of 250,000 cells or more, else the whole route",
     )
     time_budget_s: Real = Field(
         default=10.0,

@@ -55,7 +55,7 @@ class Simulation:
         self.model: WorldModel = mission.new_world_model(self.seed)
         self.vehicle: VehicleState = mission.new_vehicle()
         self.adapter = adapter or MissionAdapter(
-            mission, seed=self.seed, learning_progress=learning_progress
+            mission, seed=self.seed, learning_progress=learning_progress, replans=self.replan
         )
         self.executive = Executive(mission, self.adapter, self.replan)
         self._target_seen = False
