@@ -176,21 +176,7 @@ def plot_energy(log: RunLog, path: str | Path, title: str | None = None) -> Path
             r.step, color=REPLAN, linewidth=0.9, alpha=0.7, label="replan" if first else None
         )
         first = False
-    first = True
-    for e in log.events:
-        if e.kind == "perception":
-            continue
-        ax.axvline(
-            e.step,
-            color=FAULT,
-            linestyle="--",
-            linewidth=1.0,
-            label="fault / event" if first else None,
-        )
-        first = False
-    em = log.emergency_step()
-    if em is not None:
-        ax.axvline(em, color=EMERGENCY, linewidth=1.6, label="emergency surface")
+    _mark_faults(ax, log, 1.0)
     head, stats = run_heading(log, title)
     ax.set_title(f"{head}: battery\n{stats}", fontsize=11)
     ax.set_xlabel("step")
@@ -287,18 +273,21 @@ def _mark_time(ax: Any, log: RunLog, step_s: float, numbers: bool) -> None:
                 ha="center",
                 va="bottom",
             )
-    first = True
-    for e in log.events:
-        if e.kind == "perception":
-            continue
+    _mark_faults(ax, log, step_s)
+
+
+def _mark_faults(ax: Any, log: RunLog, step_s: float) -> None:
+    """The faults and events (perceptions left out) and the emergency surface, at x = the
+    step they came at times `step_s` (1: in steps; Δt: in seconds)."""
+    faults = [e for e in log.events if e.kind != "perception"]
+    for i, e in enumerate(faults):
         ax.axvline(
             e.step * step_s,
             color=FAULT,
             linestyle="--",
             linewidth=1.0,
-            label="fault / event" if first else None,
+            label="fault / event" if i == 0 else None,
         )
-        first = False
     em = log.emergency_step()
     if em is not None:
         ax.axvline(em * step_s, color=EMERGENCY, linewidth=1.6, label="emergency surface")
