@@ -330,22 +330,13 @@ def summary_markdown(
             "",
         ]
     lines += [_md_table(rows, _MD_COLUMNS), ""]
-    figures = [(r["scenario"], r["figure"]) for r in rows if r.get("figure")]
-    if figures:
-        lines += ["## Figures", ""]
-        lines += [f"- {key}: [{fig}]({fig})" for key, fig in figures]
-        lines.append("")
-    reports = [(r["scenario"], r["html"]) for r in rows if r.get("html")]
-    if reports:
-        lines += [
-            "## Interactive reports",
-            "",
-            "One self-contained HTML page per run (open it in a browser, no network needed): "
-            "a rotatable 3D view, the timeline of events and replans, the battery, the tables.",
-            "",
-        ]
-        lines += [f"- {key}: [{page}]({page})" for key, page in reports]
-        lines.append("")
+    lines += _links("## Figures", [(r["scenario"], r.get("figure")) for r in rows])
+    lines += _links(
+        "## Interactive reports",
+        [(r["scenario"], r.get("html")) for r in rows],
+        "One self-contained HTML page per run (open it in a browser, no network needed): "
+        "a rotatable 3D view, the timeline of events and replans, the battery, the tables.",
+    )
     if whale_stats:
         title = "## Whale tracking over seeds" + (", grid" if continuous else "")
         lines += _whale_md(doc["whale_statistics"], title)
@@ -353,24 +344,28 @@ def summary_markdown(
         crows = doc["continuous"]["scenarios"]
         lines += ["## Continuous runs", "", _md_table(crows, _MD_COLUMNS), ""]
         figures = [
-            (r["scenario"], f) for r in crows for f in (r.get("figure"), r.get("time_figure")) if f
+            (r["scenario"], f) for r in crows for f in (r.get("figure"), r.get("time_figure"))
         ]
-        if figures:
-            lines += ["### Continuous figures (in metres)", ""]
-            lines += [f"- {key}: [{fig}]({fig})" for key, fig in figures]
-            lines.append("")
-        reports = [(r["scenario"], r["html"]) for r in crows if r.get("html")]
-        if reports:
-            lines += [
-                "### Continuous interactive reports (with a time slider)",
-                "",
-            ]
-            lines += [f"- {key}: [{page}]({page})" for key, page in reports]
-            lines.append("")
+        lines += _links("### Continuous figures (in metres)", figures)
+        lines += _links(
+            "### Continuous interactive reports (with a time slider)",
+            [(r["scenario"], r.get("html")) for r in crows],
+        )
         if continuous_whale_stats:
             cstats = doc["continuous"]["whale_statistics"]
             lines += _whale_md(cstats, "## Whale tracking over seeds, continuous")
     return "\n".join(lines)
+
+
+def _links(title: str, files: Sequence[tuple[str, str | None]], intro: str = "") -> list[str]:
+    """A Markdown section `title` (after an `intro` paragraph, if any) listing each
+    (scenario, file) pair whose file exists as "- scenario: [file](file)"; nothing when
+    none does."""
+    present = [(key, f) for key, f in files if f]
+    if not present:
+        return []
+    head = [title, "", intro, ""] if intro else [title, ""]
+    return [*head, *(f"- {key}: [{f}]({f})" for key, f in present), ""]
 
 
 def write_summary_md(
