@@ -52,6 +52,17 @@ def test_same_seed_same_log(seed: int, watchdog: None) -> None:
     assert rw.comparable(rw.run_random(seed)) == rw.comparable(rw.run_random(seed))
 
 
+def test_a_deviation_on_the_last_step_does_not_end_the_final_surface(watchdog: None) -> None:
+    """Random world 564 (of the long run): a current pushes the vehicle off its step as
+    max_steps is reached. The deviation belonged to the plan given up; the vehicle must still
+    surface in the allowance after max_steps (it once ended underwater: "the emergency
+    surface did not reach the surface")."""
+    log = rw.run_random(564)
+    assert log.steps > log.max_steps, "the final surface ran past max_steps"
+    assert rw.violations(log.to_dict()) == []
+    assert log.outcome == "failed" and "max_steps (121) reached" in log.reason, log.reason
+
+
 def test_the_checker_sees_a_broken_log() -> None:
     """The invariants can fail: a log edited to teleport, to dive into an obstacle or to
     end underwater with battery left breaks them."""

@@ -393,10 +393,7 @@ class Executive:
     def _surface_now(self, step: int, note: str) -> None:
         """Surface in closed loop, keeping the outcome the mission has earned so far."""
         self.status.notes.append((step, note))
-        self.emergency = True
-        self.plan = Plan([make_primitive("emergencySurface")], "executive")
-        self.index = 0
-        self._started = False
+        self._begin_emergency_surface()
 
     def mission_timed_out(self, step: int, max_steps: int) -> None:
         """max_steps is reached: the mission ends here, and the vehicle surfaces in closed
@@ -408,9 +405,16 @@ class Executive:
         self._surface_now(step, f"max_steps ({max_steps}) reached during {what}: surfacing")
 
     def _emergency(self, reason: str, outcome: str) -> None:
-        self.emergency = True
         self.status.outcome = outcome
         self.status.reason = reason
+        self._begin_emergency_surface()
+
+    def _begin_emergency_surface(self) -> None:
+        """The plan becomes emergencySurface alone. A failure still pending belongs to the
+        plan given up (a deviation on the step max_steps was reached at), not to the
+        surfacing, so it is dropped: only the surfacing's own failures end it."""
+        self.emergency = True
+        self.pending = None
         self.plan = Plan([make_primitive("emergencySurface")], "executive")
         self.index = 0
         self._started = False
