@@ -369,7 +369,7 @@ class BeliefTrackerSpec(_Strict):
         "many steps (the first action, then the best continuation); in [1, 4]",
     )
     energy_slack: Real = Field(
-        default=2.0,
+        default=8.0,
         ge=0.0,
         le=1e6,
         description="reward units: QMDP takes the action of least energy among those whose "
