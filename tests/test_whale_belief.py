@@ -15,9 +15,13 @@ from auvplan.adapter.belief_tracking import (
     hold_confidence,
     qmdp_action,
 )
+from auvplan.following import evade_belief
 from auvplan.mdp.pomcp import pomcp
-from auvplan.mission.mission import load_mission
+from auvplan.mission.mission import Mission, load_mission
+from auvplan.mission.schema import parse_mission
 from auvplan.sim.runner import run_mission
+from auvplan.vehicle import VehicleState
+from auvplan.world.grid import SimpleAction
 from auvplan.world.perception import Camera
 from auvplan.world.whale_belief import WhaleBelief, WhaleMotionModel
 
@@ -275,6 +279,61 @@ def test_belief_scenarios_follow_the_whale_safely(level: int) -> None:
     for r in log.step_records:
         if r.primitive.startswith("followTarget"):
             assert all(area.lo[i] <= r.cell[i] <= area.hi[i] for i in range(3))
+
+
+def _follow_until_second_sighting(hold: bool) -> list[Any]:
+    """followTarget's steps of whale-p50-belief, seed 48, from the first sighting up to the
+    second (the camera misses the whale for eight looks after the first)."""
+    mission = load_mission("whale-p50-belief")
+    data = mission.spec.model_dump(mode="json")
+    data["mission"]["belief"]["hold_until_course"] = hold
+    log = run_mission(Mission(parse_mission(data, "whale-p50-belief"), "hold"), seed=48)
+    follow = [r for r in log.step_records if r.primitive.startswith("followTarget")]
+    seen = [i for i, r in enumerate(follow) if r.whale_perceived]
+    assert len(seen) >= 2 or not hold
+    return follow[: seen[1]] if len(seen) >= 2 else follow
+
+
+def test_with_one_sighting_the_vehicle_holds_the_pose_it_saw_the_whale_from() -> None:
+    """hold_until_course: until the second sighting every followTarget step is a hover, at
+    the cell and heading of the first; without it the vehicle plans on the belief and moves
+    (seed 48 at 50 %: it turns after the belief's weight and loses the whale)."""
+    held = _follow_until_second_sighting(True)
+    assert len(held) >= 3
+    assert {r.action for r in held} == {"hover"}
+    assert {(r.cell, r.heading) for r in held} == {(held[0].cell, held[0].heading)}
+    planned = _follow_until_second_sighting(False)
+    assert any(r.action != "hover" for r in planned)
+
+
+def test_evade_belief_backs_away_from_where_the_particles_will_be() -> None:
+    """Particles at (9, 12, 10) swimming +x at 0.5 a step: moving from (10, 13, 10) south
+    into (10, 12, 10) ends next to the whale a step on (chance 1), so evade_belief takes the
+    action of least chance: backward, to (10, 14, 10), two cells off the whale's row; far
+    from the whale the preferred action stands."""
+    belief = WhaleBelief(100, seed=0)
+    belief.start((9, 12, 10))
+    belief.pos = np.tile([9.0, 12.0, 10.0], (belief.n, 1))
+    belief.vel = np.tile([0.5, 0.0, 0.0], (belief.n, 1))
+    belief.w = np.full(belief.n, 1.0 / belief.n)
+    south = 2
+    near = VehicleState(cell=(10, 13, 10), heading=south, battery_wh=100.0, capacity_wh=100.0)
+    assert evade_belief(near, belief, int(SimpleAction.FORWARD), lambda c: True) == int(
+        SimpleAction.BACKWARD
+    )
+    far = VehicleState(cell=(20, 20, 10), heading=south, battery_wh=100.0, capacity_wh=100.0)
+    assert evade_belief(far, belief, int(SimpleAction.FORWARD), lambda c: True) == int(
+        SimpleAction.FORWARD
+    )
+
+
+def test_the_way_back_does_not_run_into_the_whale() -> None:
+    """whale-p50-belief, seed 28: on the way back to the start the belief's mean lagged
+    the whale by 1.5 cells and the vehicle, steering clear of the mean only, was swum into
+    (step 167); steering clear of the particles, it gets back."""
+    log = run_mission(load_mission("whale-p50-belief"), seed=28)
+    assert "hit the whale" not in log.reason
+    assert all(r.cell != r.whale_cell for r in log.step_records)
 
 
 def test_the_belief_tracker_keeps_the_whale_longer_than_the_thesis_tracker_at_25() -> None:

@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-
-from auvplan.mission.mission import load_mission
-from auvplan.world.grid import HEADING_VECTORS
-from auvplan.world.whale_belief import WhaleBelief
 from benchmarks.whale_bounds import (
     BACK,
     place_look,
@@ -14,6 +10,10 @@ from benchmarks.whale_bounds import (
     place_truth,
     placed_run,
 )
+
+from auvplan.mission.mission import load_mission
+from auvplan.world.grid import HEADING_VECTORS
+from auvplan.world.whale_belief import WhaleBelief
 
 
 def _tight_belief(cell: tuple[int, int, int], velocity: tuple[float, float, float]) -> WhaleBelief:

@@ -24,7 +24,7 @@ from typing import Protocol
 from auvplan.adapter.adapter import MissionAdapter
 from auvplan.adapter.record import ReplanRecord
 from auvplan.control.surfacing import SurfaceGuide
-from auvplan.following import evade, nominal_cell
+from auvplan.following import evade, evade_belief, nominal_cell
 from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import (
     Decision,
@@ -121,6 +121,9 @@ class _StepContext:
         ex.plan = Plan(ex.plan.primitives[: ex.index + 1], ex.plan.source)
 
     def avoid_target(self, vehicle: VehicleState, action: int) -> int:
+        belief = self.model.whale_belief
+        if belief is not None and belief.started:
+            return evade_belief(vehicle, belief, action, self.mission.grid.contains)
         whale = self.model.predicted_whale(self.step)
         if whale is None:
             return action

@@ -13,10 +13,14 @@
 
 Both trackers (registry: trackers.py) stay inside the mission area and never move within
 SAFETY_RADIUS of where the whale is predicted (thesis: last sighting and velocity; belief:
-the mean's cell).
+the mean's cell). Outside followTarget (the way back to the start) the executive steers
+clear of the whale with `evade` (a predicted cell) or, when the world model keeps a
+belief, `evade_belief` (its particles a step on).
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from auvplan.adapter.adapter import MissionAdapter
 from auvplan.adapter.whale import VISIBILITY_HYSTERESIS, WhalePolicy
@@ -26,6 +30,7 @@ from auvplan.mission.schema import WhaleMission
 from auvplan.vehicle import VehicleState
 from auvplan.world.grid import Cell, SimpleAction, action_effect, chebyshev
 from auvplan.world.model import WhaleTrack, WorldModel
+from auvplan.world.whale_belief import WhaleBelief
 from auvplan.world.whale_course import CourseFilter
 
 SAFETY_RADIUS = 1  # followTarget never moves within this Chebyshev distance of the whale
@@ -50,6 +55,23 @@ def evade(vehicle: VehicleState, whale: Cell, preferred: int, inside: object) ->
         return preferred
     order = [preferred] + [int(a) for a in SimpleAction if a != preferred]
     return max(order, key=lambda a: chebyshev(after(a), whale))
+
+
+BELIEF_RISK = 0.02  # evade_belief: the highest chance of ending near the whale it accepts
+
+
+def evade_belief(vehicle: VehicleState, belief: WhaleBelief, preferred: int, inside: object) -> int:
+    """`preferred` unless, by the belief, the whale a step on is within SAFETY_RADIUS of
+    the cell it ends in with a chance above BELIEF_RISK; then the action of least such
+    chance (the preferred first among equals). The belief's particles, not its mean: a
+    mean that lags the whale (a corner, a run of misses) must not walk the vehicle into it."""
+    order = [preferred] + [int(a) for a in SimpleAction if a != preferred]
+    ends = [nominal_cell(vehicle.cell, vehicle.heading, a) for a in order]
+    ends = [c if inside(c) else vehicle.cell for c in ends]  # type: ignore[operator]
+    risk = belief.share_near(np.asarray(ends), SAFETY_RADIUS)
+    if risk[0] <= BELIEF_RISK:
+        return preferred
+    return order[int(np.argmin(risk))]
 
 
 class WhaleFollower:

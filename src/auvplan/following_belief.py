@@ -7,6 +7,12 @@ never misses (the share of the belief that holding station keeps in view over
 look_horizon steps), and keeps to the actions whose collision_risk (the belief's chance
 of the whale within SAFETY_RADIUS of the cell moved to, a step on) is at most
 `belief.collision_risk`, or the least risky when none is.
+Until a second sighting gives the whale's course (`belief.hold_until_course`), followTarget
+holds the pose it saw the whale from: with one sighting the belief's course is its prior,
+any direction, and as the looks that see nothing push its weight out of the view the
+planner would chase that weight, while the whale, at most a cell a step from where it was
+seen, is most probably still crossing the view it was seen in (docs/scenarios.md, "Whale
+tracking on a belief": the single-sighting losses).
 The vehicle gives up and returns to the start when the belief's spread exceeds
 `belief.spread_limit` cells, or after `follow_steps` steps of following. waitForTarget is
 the thesis tracker's.
@@ -35,9 +41,15 @@ from auvplan.mission.mission import Mission
 from auvplan.mission.primitives import Primitive
 from auvplan.mission.schema import WhaleMission
 from auvplan.vehicle import VehicleState
-from auvplan.world.grid import N_ACTIONS
+from auvplan.world.grid import N_ACTIONS, SimpleAction
 from auvplan.world.model import WorldModel
 from auvplan.world.perception import Camera
+
+
+def _one_sighting(model: WorldModel) -> bool:
+    """Whether the whale has been sighted once only since the track began: its course is
+    still the belief's prior (any course, any speed up to the vehicle's)."""
+    return model.whale is not None and len(model.whale.sightings) == 1
 
 
 def sure(camera: Camera) -> Camera:
@@ -69,7 +81,10 @@ class BeliefFollower(WhaleFollower):
         if self.tracking_steps >= m.follow_steps:
             return None
         t0 = time.perf_counter()
-        action = self._plan(belief, vehicle, step)
+        if self.settings.hold_until_course and _one_sighting(model):
+            action = int(SimpleAction.HOVER)
+        else:
+            action = self._plan(belief, vehicle, step)
         self.planning_s.append(time.perf_counter() - t0)
         return Decision(self._guard(vehicle, action, belief.cell()), prim.describe())
 

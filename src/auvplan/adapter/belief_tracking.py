@@ -218,10 +218,7 @@ def collision_risk(
     particle moved along its velocity), is within Chebyshev distance `radius` of the cell
     a moves to: sum_i w_i [|cell(a) - round(p_i + v_i)|_inf <= radius]."""
     delta, _ = action_effect(np.arange(N_ACTIONS), heading)
-    nxt = np.asarray(vehicle, dtype=np.int64) + delta  # (A, 3)
-    whale = np.rint(belief.pos + belief.vel).astype(np.int64)  # (n, 3)
-    near = np.abs(nxt[:, None, :] - whale[None, :, :]).max(axis=-1) <= radius
-    return np.asarray(near @ belief.w, dtype=np.float64)
+    return belief.share_near(np.asarray(vehicle, dtype=np.int64) + delta, radius)
 
 
 def hold_confidence(

@@ -403,6 +403,12 @@ class BeliefTrackerSpec(_Strict):
         "radius of the cell an action moves to, one step on; riskier actions are not "
         "taken (while a safer one exists); 1: no limit; in [0, 1]",
     )
+    hold_until_course: bool = Field(
+        default=True,
+        description="until a second sighting gives the whale's course, followTarget holds "
+        "the pose it saw the whale from (hovers, the camera facing as it was) rather than "
+        "planning on a belief whose course is still the prior's",
+    )
     planner: Literal["qmdp", "pomcp"] = Field(
         default="qmdp", description="QMDP over the relative whale MDP, or POMCP online"
     )

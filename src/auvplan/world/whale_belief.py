@@ -238,6 +238,15 @@ class WhaleBelief:
         d2 = ((self.pos - self.mean) ** 2).sum(axis=1)
         return float(np.sqrt(self.w @ d2))
 
+    def share_near(self, cells: NDArray[np.int64], radius: int) -> NDArray[np.float64]:
+        """For each cell (k, 3), the belief's chance that the whale, a step on (each
+        particle moved along its velocity), is within Chebyshev distance `radius` of it:
+        sum_i w_i [|cell - round(p_i + v_i)|_inf <= radius]."""
+        whale = np.rint(self.pos + self.vel).astype(np.int64)  # (n, 3)
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
+        near = np.abs(cells[:, None, :] - whale[None, :, :]).max(axis=-1) <= radius
+        return np.asarray(near @ self.w, dtype=np.float64)
+
     def cell(self) -> Cell:
         """The mean position's cell: where the whale most probably is."""
         c = np.rint(self.mean).astype(int)
