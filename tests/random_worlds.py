@@ -19,6 +19,9 @@ docs/reliability.md:
 Run it at scale (the figures of docs/reliability.md):
 
     .venv/bin/python tests/random_worlds.py --missions 1000 --seed 0
+    .venv/bin/python tests/random_worlds.py --missions 1000 --seed 0 --tracker belief
+
+(`--tracker belief`: the whale missions, about a quarter, tracked on the belief.)
 """
 
 from __future__ import annotations
@@ -174,9 +177,12 @@ def _draw(rng: np.random.Generator, seed: int) -> dict[str, Any]:
     }
 
 
-def run_random(seed: int) -> RunLog:
-    """Run the random mission of `seed` with its own settings."""
+def run_random(seed: int, tracker: str = "thesis") -> RunLog:
+    """Run the random mission of `seed` with its own settings; a whale mission with the
+    whale tracker `tracker` (thesis or belief)."""
     data = random_mission(seed)
+    if data["mission"]["type"] == "whale_tracking":
+        data["mission"]["tracker"] = tracker
     mission = Mission(parse_mission(data, f"random mission {seed}"), f"random-{seed}")
     return run_mission(mission)
 
@@ -340,12 +346,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--missions", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0, help="the first mission's seed")
+    parser.add_argument(
+        "--tracker", choices=["thesis", "belief"], default="thesis", help="whale missions' tracker"
+    )
     args = parser.parse_args(argv)
     outcomes: collections.Counter[str] = collections.Counter()
     bad, slowest, t_all = 0, 0.0, time.perf_counter()
     for seed in range(args.seed, args.seed + args.missions):
         t0 = time.perf_counter()
-        log = run_random(seed)
+        log = run_random(seed, args.tracker)
         slowest = max(slowest, time.perf_counter() - t0)
         outcomes[log.outcome] += 1
         found = violations(log.to_dict())

@@ -47,6 +47,16 @@ def test_random_mission_keeps_the_safety_invariants(seed: int, watchdog: None) -
     assert log.outcome in ("completed", "aborted", "failed") and log.reason
 
 
+@pytest.mark.parametrize("seed", [0, 1, 12, 16, 20, 22, 23, 25])  # whale missions
+def test_random_whale_missions_on_the_belief_keep_the_safety_invariants(
+    seed: int, watchdog: None
+) -> None:
+    log = rw.run_random(seed, "belief")
+    assert log.whale is not None and log.whale["tracker"] == "belief"
+    assert rw.violations(log.to_dict()) == []
+    assert all(r.cell != r.whale_cell for r in log.step_records)
+
+
 @pytest.mark.parametrize("seed", range(0, N_MISSIONS, 12))
 def test_same_seed_same_log(seed: int, watchdog: None) -> None:
     assert rw.comparable(rw.run_random(seed)) == rw.comparable(rw.run_random(seed))
