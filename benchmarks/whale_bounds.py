@@ -38,6 +38,7 @@ import numpy as np
 from auvplan.mission.mission import Mission, load_mission
 from auvplan.mission.schema import WhaleMission
 from auvplan.sim.runner import run_mission
+from auvplan.world.frames import heading_of_yaw
 from auvplan.world.grid import HEADING_VECTORS, N_HEADINGS, Cell
 from auvplan.world.model import WorldModel
 from auvplan.world.whale_belief import WhaleBelief
@@ -54,10 +55,10 @@ class Outcome:
 
 
 def _heading_along(v: np.ndarray, default: int) -> int:
-    """The heading whose unit vector is nearest the horizontal direction of `v`."""
+    """The heading nearest the horizontal direction of `v` (`default` for none)."""
     if float(np.hypot(v[0], v[1])) < 1e-9:
         return default
-    return int(np.argmax(HEADING_VECTORS[:, :2] @ v[:2]))
+    return int(heading_of_yaw(float(np.arctan2(v[1], v[0]))))
 
 
 def _behind(point: np.ndarray, heading: int) -> Cell:

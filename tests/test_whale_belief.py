@@ -24,6 +24,7 @@ from auvplan.vehicle import VehicleState
 from auvplan.world.grid import SimpleAction
 from auvplan.world.perception import Camera
 from auvplan.world.whale_belief import WhaleBelief, WhaleMotionModel
+from whale_helpers import belief_at
 
 EVERYWHERE = Camera(range_cells=100.0, fov_deg=360.0, detection_prob=1.0)
 
@@ -138,10 +139,7 @@ def test_qmdp_on_a_sure_belief_is_the_mdp_policy() -> None:
     relative whale MDP's greedy action for that state."""
     mission = load_mission("whale-p50-belief")
     models = course_models(mission, mission.spec.adapter, 0, 0)
-    belief = WhaleBelief(50, seed=5)
-    belief.start((10, 10, 10))
-    belief.pos[:] = (12.0, 10.0, 10.0)
-    belief.vel[:] = (0.5, 0.0, 0.0)
+    belief = belief_at(50, 5, (12.0, 10.0, 10.0), (0.5, 0.0, 0.0))
     camera = mission.camera
     assert camera is not None
     b = int(course_index(belief.vel[:1])[0])
@@ -200,10 +198,8 @@ def test_hold_confidence_is_the_chance_of_a_detection_at_every_step_holding_stat
     """sum_i w_i prod_t P_d [p_i + t v_i in view from the pose held]: half the weight on a
     particle that stays in view for two steps, half on one that leaves it after one."""
     camera = Camera(range_cells=5.0, fov_deg=180.0, detection_prob=0.5)
-    belief = WhaleBelief(2, seed=14)
-    belief.start((10, 10, 10))
-    belief.pos[:] = [(10.0, 13.0, 10.0), (10.0, 14.0, 10.0)]
-    belief.vel[:] = [(0.0, 0.0, 0.0), (0.0, 1.0, 0.0)]  # the second is at 15, then 16
+    # the second is at 15, then 16
+    belief = belief_at(2, 14, [(10.0, 13.0, 10.0), (10.0, 14.0, 10.0)], [(0, 0, 0), (0, 1.0, 0)])
     belief.w[:] = 0.5
     assert hold_confidence(belief, (10, 10, 10), 0, camera, 1) == pytest.approx(0.5 * 0.5 * 2)
     assert hold_confidence(belief, (10, 10, 10), 0, camera, 2) == pytest.approx(0.5 * 0.25)
@@ -219,10 +215,7 @@ def test_energy_slack_takes_the_cheapest_action_near_the_best() -> None:
     models = course_models(mission, mission.spec.adapter, 0, 0)
     camera = mission.camera
     assert camera is not None
-    belief = WhaleBelief(50, seed=13)
-    belief.start((10, 10, 10))
-    belief.pos[:] = (10.0, 13.0, 10.0)
-    belief.vel[:] = (0.0, 0.5, 0.0)
+    belief = belief_at(50, 13, (10.0, 13.0, 10.0), (0.0, 0.5, 0.0))
     vehicle, heading = (10, 8, 10), 0  # 5 cells behind the whale, facing it
     energy = mission.energy.step_energy(np.arange(7), heading)
     b = int(course_index(belief.vel[:1])[0])
@@ -311,11 +304,7 @@ def test_evade_belief_backs_away_from_where_the_particles_will_be() -> None:
     into (10, 12, 10) ends next to the whale a step on (chance 1), so evade_belief takes the
     action of least chance: backward, to (10, 14, 10), two cells off the whale's row; far
     from the whale the preferred action stands."""
-    belief = WhaleBelief(100, seed=0)
-    belief.start((9, 12, 10))
-    belief.pos = np.tile([9.0, 12.0, 10.0], (belief.n, 1))
-    belief.vel = np.tile([0.5, 0.0, 0.0], (belief.n, 1))
-    belief.w = np.full(belief.n, 1.0 / belief.n)
+    belief = belief_at(100, 0, (9.0, 12.0, 10.0), (0.5, 0.0, 0.0))
     south = 2
     near = VehicleState(cell=(10, 13, 10), heading=south, battery_wh=100.0, capacity_wh=100.0)
     assert evade_belief(near, belief, int(SimpleAction.FORWARD), lambda c: True) == int(

@@ -13,16 +13,7 @@ from benchmarks.whale_bounds import (
 
 from auvplan.mission.mission import load_mission
 from auvplan.world.grid import HEADING_VECTORS
-from auvplan.world.whale_belief import WhaleBelief
-
-
-def _tight_belief(cell: tuple[int, int, int], velocity: tuple[float, float, float]) -> WhaleBelief:
-    belief = WhaleBelief(200, seed=3)
-    belief.start(cell)
-    belief.pos = np.tile(np.asarray(cell, dtype=float), (belief.n, 1))
-    belief.vel = np.tile(np.asarray(velocity, dtype=float), (belief.n, 1))
-    belief.w = np.full(belief.n, 1.0 / belief.n)
-    return belief
+from whale_helpers import belief_at
 
 
 def test_truth_placement_trails_the_whale_on_its_course_with_it_in_view() -> None:
@@ -31,7 +22,7 @@ def test_truth_placement_trails_the_whale_on_its_course_with_it_in_view() -> Non
     mission = load_mission("whale-p25-belief")
     assert mission.whale is not None and mission.camera is not None
     whale = mission.whale.position(20)
-    cell, heading = place_truth(mission, _tight_belief(whale, (0, 0, 0)), 20, ((0, 0, 0), 0))
+    cell, heading = place_truth(mission, belief_at(200, 3, whale, (0, 0, 0)), 20, ((0, 0, 0), 0))
     assert tuple(HEADING_VECTORS[heading]) == (1, 0, 0)
     assert cell == (whale[0] - BACK, whale[1], whale[2])
     assert mission.camera.in_view(cell, heading, whale)
@@ -39,7 +30,7 @@ def test_truth_placement_trails_the_whale_on_its_course_with_it_in_view() -> Non
 
 def test_mean_placement_trails_the_belief_mean_a_step_on() -> None:
     mission = load_mission("whale-p25-belief")
-    belief = _tight_belief((10, 20, 10), (0.0, -1.0, 0.0))  # swimming south
+    belief = belief_at(200, 3, (10, 20, 10), (0.0, -1.0, 0.0))  # swimming south
     cell, heading = place_mean(mission, belief, 0, ((0, 0, 0), 0))
     assert tuple(HEADING_VECTORS[heading]) == (0, -1, 0)
     assert cell == (10, 19 + BACK, 10)  # behind the mean a step on, (10, 19, 10)
@@ -48,7 +39,7 @@ def test_mean_placement_trails_the_belief_mean_a_step_on() -> None:
 def test_look_placement_sees_all_of_a_tight_belief() -> None:
     mission = load_mission("whale-p25-belief")
     assert mission.camera is not None
-    belief = _tight_belief((14, 14, 10), (0.5, 0.0, 0.0))
+    belief = belief_at(200, 3, (14, 14, 10), (0.5, 0.0, 0.0))
     cell, heading = place_look(mission, belief, 0, ((0, 0, 0), 0))
     nxt = np.rint(belief.pos + belief.vel).astype(np.int64)
     assert float(belief.w @ mission.camera.in_view_many(cell, heading, nxt)) == 1.0

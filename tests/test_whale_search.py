@@ -18,6 +18,7 @@ from auvplan.mission.schema import MissionError, parse_mission
 from auvplan.world.grid import N_ACTIONS, SimpleAction, action_effect
 from auvplan.world.perception import Camera
 from auvplan.world.whale_belief import WhaleBelief, WhaleMotionModel
+from whale_helpers import belief_at
 
 
 def test_the_forecast_moves_the_particles_and_leaves_the_filter_as_it_was() -> None:
@@ -176,10 +177,8 @@ def test_the_prefix_tree_holds_every_sequence() -> None:
 
 
 def test_collision_risk_is_the_weight_near_the_cell_each_action_moves_to() -> None:
-    belief = WhaleBelief(3, seed=7)
-    belief.start((10, 10, 10))
-    belief.pos[:] = [(10.0, 12.0, 10.0), (10.0, 20.0, 10.0), (8.0, 10.0, 10.0)]
-    belief.vel[:] = [(0.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.5, 0.0, 0.0)]  # 3rd: at 8.5 -> 8
+    pos = [(10.0, 12.0, 10.0), (10.0, 20.0, 10.0), (8.0, 10.0, 10.0)]
+    belief = belief_at(3, 7, pos, [(0, 0, 0), (0, -1.0, 0), (0.5, 0, 0)])  # 3rd: at 8.5 -> 8
     belief.w[:] = [0.5, 0.3, 0.2]
     risk = collision_risk(belief, (10, 10, 10), 0, 1)  # facing north (+y)
     assert risk[int(SimpleAction.FORWARD)] == pytest.approx(0.5)  # (10, 11): next to the 1st
@@ -248,10 +247,7 @@ def test_qmdp_adds_the_search_term_and_keeps_to_the_allowed_actions() -> None:
     models = course_models(mission, mission.spec.adapter, 0, 0)
     camera = mission.camera
     assert camera is not None
-    belief = WhaleBelief(20, seed=8)
-    belief.start((10, 10, 10))
-    belief.pos[:] = (10.0, 14.0, 10.0)
-    belief.vel[:] = (0.0, 0.5, 0.0)
+    belief = belief_at(20, 8, (10.0, 14.0, 10.0), (0.0, 0.5, 0.0))
     vehicle, heading = (10, 8, 10), 0
     q = models.Q[
         int(course_index(belief.vel[:1])[0]), models.states(vehicle, heading, belief.pos[:1])[0]
