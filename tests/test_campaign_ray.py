@@ -144,6 +144,11 @@ def test_rows_equal_auvplan_run_json(tmp_path: Path, local_ray: None) -> None:
 
 
 # ---------------------------------------------------------------------- failures
+#: The time limit of the failure test's runs: 25 times an ordinary run's 0.2 s, so that an
+#: ordinary run on a loaded machine stays within it.
+LIMIT_S = 5.0
+
+
 def flaky_simulate(marker_dir: str, run: RunSpec) -> RunLog:
     """Seed 1 raises; seed 2 sleeps past the time limit; seed 3 ignores the limit (SIGALRM
     blocked) and sleeps; seed 4 kills its worker the first time; seed 5 kills its worker
@@ -177,7 +182,7 @@ def test_failures_are_isolated(tmp_path: Path, local_ray: None) -> None:
         loaded,
         store,
         engine,
-        timeout_s=2.0,
+        timeout_s=LIMIT_S,
         simulate=functools.partial(flaky_simulate, str(tmp_path)),
     )
     assert summary.done == 10
@@ -186,11 +191,13 @@ def test_failures_are_isolated(tmp_path: Path, local_ray: None) -> None:
         assert sorted(rows) == list(range(10))
         assert rows[1]["error"] == "RuntimeError: boom: a planner bug"
         assert "flaky_simulate" in rows[1]["traceback"]
-        assert rows[2]["error"] == "timeout: the run passed the time limit of 2 s"
-        assert rows[2]["wall_s"] == pytest.approx(2.0, abs=1.0)
-        assert rows[3]["error"].startswith("timeout: the run passed the time limit of 2 s")
+        assert rows[2]["error"] == f"timeout: the run passed the time limit of {LIMIT_S:g} s"
+        assert rows[2]["wall_s"] == pytest.approx(LIMIT_S, abs=1.0)
+        assert rows[3]["error"].startswith(
+            f"timeout: the run passed the time limit of {LIMIT_S:g} s"
+        )
         assert "killed" in rows[3]["error"]
-        assert rows[4]["error"] is None and rows[4]["outcome"] is not None  # Ray retried it
+        assert rows[4]["error"] is None and rows[4]["outcome"] is not None  # run once more
         assert rows[5]["error"].startswith("worker died")
         for seed in (0, 6, 7, 8, 9):
             assert rows[seed]["error"] is None
@@ -200,7 +207,7 @@ def test_failures_are_isolated(tmp_path: Path, local_ray: None) -> None:
         assert db.integrity() == "ok"
     assert summary.failed == 4 and summary.failed_stored == 4
     # run again: every key is stored, errors included; nothing runs
-    again = run_campaign(loaded, store, RayEngine(workers=2), timeout_s=2.0)
+    again = run_campaign(loaded, store, RayEngine(workers=2), timeout_s=LIMIT_S)
     assert (again.skipped, again.done, again.failed_stored) == (10, 0, 4)
     # --retry-failed runs the four again (now without the faults)
     retry = run_campaign(loaded, store, RayEngine(workers=2), retry_failed=True)
@@ -303,3 +310,31 @@ def test_second_driver_on_the_same_store_is_refused(tmp_path: Path) -> None:
         )
     assert res.exit_code == 2
     assert "another campaign driver is writing" in res.stderr
+
+
+# ---------------------------------------------------------------------- the run clock
+def test_the_run_clock_times_each_run_from_its_own_start() -> None:
+    from auvplan.campaign.engine import RunClock
+
+    clock = RunClock()
+    clock.started(1)
+    time.sleep(0.05)
+    clock.started(2)
+    ages = clock.ages([1, 2, 3])
+    assert set(ages) == {1, 2}  # run 3 has not started
+    assert ages[1] > ages[2] >= 0.0
+    clock.started(1)  # run 1 again (its worker died): its clock starts again
+    again = clock.ages([1, 2])
+    assert again[1] < again[2]
+    assert set(clock.ages([2])) == {2}
+    assert clock.ages([1]) == {}  # a run no longer asked for is forgotten
+
+
+def test_a_run_is_past_its_hard_limit_by_its_start_or_else_by_its_submission() -> None:
+    from auvplan.campaign.engine import WORKER_START_S, _Pending
+
+    p = _Pending(run=None, token=0, submitted=time.monotonic() - 100.0)  # type: ignore[arg-type]
+    assert p.left(4.0, 5.0, 1.0) == pytest.approx(2.0)
+    assert p.left(7.0, 5.0, 1.0) == pytest.approx(-1.0)
+    # not started: the worker's start and one run ahead of it are allowed
+    assert p.left(None, 5.0, 1.0) == pytest.approx(WORKER_START_S + 12.0 - 100.0, abs=0.5)

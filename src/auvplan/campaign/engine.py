@@ -10,8 +10,9 @@ An engine maps runs (:class:`~auvplan.campaign.spec.RunSpec`) to results
   Ray schedules; the engine only keeps a bounded number of runs in flight (two per worker
   on a cluster of its own, one per worker when it shares a cluster) and applies the time
   limit. A worker process serves many runs, so the numba kernels are loaded once per
-  worker (from numba's on-disk cache), not once per run; each worker is warmed up before
-  the first run.
+  worker (from numba's on-disk cache), not once per run; each worker process is warmed up
+  before its first run, a worker Ray starts to retry a run included, so that no run's
+  time limit counts a worker's start.
 * :class:`InlineEngine`: one run after the other in this process (`auvplan demo`,
   `auvplan campaign run --inline`).
 
@@ -21,6 +22,7 @@ an engine and stores each result as it comes back.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import os
 import time
@@ -57,6 +59,10 @@ log = logging.getLogger(__name__)
 
 #: Extra seconds past the time limit before a worker that does not stop is killed.
 HARD_LIMIT_GRACE_S = 10.0
+
+#: Seconds a submitted run may take to start in a worker (Ray starting a worker process,
+#: importing auvplan and warming it up) before it counts as lost.
+WORKER_START_S = 120.0
 
 #: Environment for Ray: no usage statistics, no log deduplication messages.
 RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0", "RAY_DEDUP_LOGS": "0"}
@@ -167,14 +173,36 @@ class InlineEngine:
 
 
 # ---------------------------------------------------------------------- Ray
+#: This worker process's warm-up time, once it has been warmed up (None before).
+_warmed_s: float | None = None
+
+
+def _warm_worker() -> float:
+    """Warm this worker process up once (:func:`~auvplan.campaign.runs.warm_up`); the
+    seconds it took."""
+    global _warmed_s
+    if _warmed_s is None:
+        _warmed_s = warm_up()
+    return _warmed_s
+
+
 def _ray_run(
     run: RunSpec,
     simulate: Simulate | None,
     timeout_s: float | None,
     store_log: bool,
     keep_log: bool,
+    warm: bool = False,
+    start: tuple[Any, int] | None = None,
 ) -> RunResult:
-    """The Ray task: one run in a worker process."""
+    """The Ray task: one run in a worker process. With `warm`, a process not warmed up yet
+    is warmed up first; then the run reports its start to the engine's clock (`start`: the
+    clock actor and this run's token), and its time limit begins."""
+    if warm:
+        _warm_worker()
+    if start is not None:
+        clock, token = start
+        clock.started.remote(token)
     return execute_run(run, simulate, timeout_s, store_log, keep_log)
 
 
@@ -182,13 +210,42 @@ def _ray_warm_up() -> tuple[str, int, float]:
     """The Ray task that loads the simulator and its kernels into a worker."""
     import socket
 
-    return socket.gethostname(), os.getpid(), warm_up()
+    return socket.gethostname(), os.getpid(), _warm_worker()
+
+
+class RunClock:
+    """When each run started in its worker, by one clock (a Ray actor's): the driver's
+    hard limit counts from a run's start, not from its submission, so neither the wait in
+    Ray's queue nor a retry on a fresh worker is counted; a retried run starts again."""
+
+    def __init__(self) -> None:
+        self._started: dict[int, float] = {}
+
+    def started(self, token: int) -> None:
+        self._started[token] = time.monotonic()
+
+    def ages(self, tokens: list[int]) -> dict[int, float]:
+        """Seconds since each started run began (runs not started yet are left out); the
+        tokens not asked for are forgotten."""
+        now = time.monotonic()
+        self._started = {t: self._started[t] for t in tokens if t in self._started}
+        return {t: now - s for t, s in self._started.items()}
 
 
 @dataclass
 class _Pending:
     run: RunSpec
+    token: int
     submitted: float
+    attempt: int = 0
+
+    def left(self, age: float | None, limit: float, grace: float) -> float:
+        """Seconds before the run is past its hard limit: `limit` + `grace` after its start
+        (`age` seconds ago), or, not started yet, `WORKER_START_S` + 2 (`limit` + `grace`)
+        after its submission (it may wait for a run ahead of it in its worker)."""
+        if age is not None:
+            return limit + grace - age
+        return self.submitted + WORKER_START_S + 2 * (limit + grace) - time.monotonic()
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
@@ -262,6 +319,7 @@ class RayEngine:
         self.warm_up_s: list[float] = []
         self._owns_ray = False
         self._started = False
+        self._run_clock: Any = None
 
     # ------------------------------------------------------------------ life
     @property
@@ -311,7 +369,9 @@ class RayEngine:
         # runs in flight are what --workers allows.
         cap = cpus if cpus else self.workers
         self._in_flight = 2 * self.workers if cap <= self.workers else self.workers
-        self._task = ray.remote(_ray_run).options(num_cpus=1, max_retries=1)
+        # no retries by Ray: the engine runs a run whose worker died once more itself, so
+        # that the retry is a new submission, timed from its own start
+        self._task = ray.remote(_ray_run).options(num_cpus=1, max_retries=0)
         if self.warm:
             self._warm_up(ray)
 
@@ -330,11 +390,17 @@ class RayEngine:
     def stop(self) -> None:
         if not self._started:
             return
-        self._started = False
-        if self._owns_ray:
-            import ray
+        import ray
 
+        self._started = False
+        clock, self._run_clock = self._run_clock, None
+        if self._owns_ray:
             ray.shutdown()
+        elif clock is not None:
+            try:
+                ray.kill(clock)
+            except Exception:  # the cluster may be gone already
+                pass
 
     # ------------------------------------------------------------------ runs
     def map(
@@ -346,24 +412,24 @@ class RayEngine:
         keep_log: bool = False,
     ) -> Iterator[RunResult]:
         import ray
-        from ray.exceptions import GetTimeoutError, RayTaskError, TaskCancelledError
 
         if not self._started:
             self.start()
-        queue = deque(runs)
+        queue = deque((run, 0) for run in runs)
         pending: dict[Any, _Pending] = {}
-        # a run queued behind another may wait up to one time limit before it starts
-        hard = None if timeout_s is None else 2.0 * timeout_s + self.hard_grace_s
+        clock = None if timeout_s is None else self._clock(ray)
+        tokens = itertools.count()
         try:
             while queue or pending:
                 while queue and len(pending) < self._in_flight:
-                    run = queue.popleft()
-                    ref = self._task.remote(run, simulate, timeout_s, store_log, keep_log)
-                    pending[ref] = _Pending(run, time.monotonic())
-                wait = 1.0
-                if hard is not None:
-                    first = min(p.submitted for p in pending.values())
-                    wait = max(0.0, min(wait, first + hard - time.monotonic()))
+                    (run, attempt), token = queue.popleft(), next(tokens)
+                    start = None if clock is None else (clock, token)
+                    ref = self._task.remote(
+                        run, simulate, timeout_s, store_log, keep_log, self.warm, start
+                    )
+                    pending[ref] = _Pending(run, token, time.monotonic(), attempt)
+                left = self._left(ray, clock, pending, timeout_s)
+                wait = max(0.0, min([1.0, *left.values()]))
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=wait)
                 if ready:
                     rest = [r for r in pending if r not in ready]
@@ -371,25 +437,19 @@ class RayEngine:
                     ready = ready + more
                 for ref in ready:
                     p = pending.pop(ref)
-                    try:
-                        result = ray.get(ref, timeout=60)
-                    except TaskCancelledError:
-                        assert timeout_s is not None
-                        result = RunResult(error_row(p.run, timeout_message(timeout_s, True)))
-                    except RayTaskError as exc:
-                        result = RunResult(error_row(p.run, _short(exc), str(exc)))
-                    except GetTimeoutError:
-                        result = RunResult(error_row(p.run, "the run's result could not be read"))
-                    except Exception as exc:
-                        result = self._lost(p.run, exc)
-                    yield result
-                if hard is not None:
-                    now = time.monotonic()
-                    for ref, p in list(pending.items()):
-                        if now - p.submitted > hard:
-                            ray.cancel(ref, force=True)
-                            del pending[ref]
-                            yield RunResult(error_row(p.run, timeout_message(timeout_s or 0, True)))
+                    result = self._result(ray, p, ref, timeout_s)
+                    if result is None:  # its worker died: once more, first in the queue
+                        queue.appendleft((p.run, p.attempt + 1))
+                    else:
+                        yield result
+                for ref, seconds in self._left(ray, clock, pending, timeout_s).items():
+                    if seconds < 0:
+                        p = pending.pop(ref)
+                        result = self._kill(ray, p, ref, timeout_s)
+                        if result is None:
+                            queue.appendleft((p.run, p.attempt + 1))
+                        else:
+                            yield result
         finally:
             for ref in pending:
                 try:
@@ -397,9 +457,68 @@ class RayEngine:
                 except Exception:  # the cluster may be gone already
                     pass
 
-    def _lost(self, run: RunSpec, exc: Exception) -> RunResult:
-        """A run whose worker died (twice: Ray retries once) is stored with the error;
-        losing the cluster itself ends the campaign, storing nothing for the run."""
+    def _clock(self, ray: Any) -> Any:
+        """The run clock actor (no CPU of its own), started once per engine."""
+        if self._run_clock is None:
+            self._run_clock = ray.remote(RunClock).options(num_cpus=0).remote()
+        return self._run_clock
+
+    def _left(
+        self, ray: Any, clock: Any, pending: dict[Any, _Pending], timeout_s: float | None
+    ) -> dict[Any, float]:
+        """Seconds before each pending run is past its hard limit (none without a limit)."""
+        if clock is None or timeout_s is None or not pending:
+            return {}
+        try:
+            ages = ray.get(clock.ages.remote([p.token for p in pending.values()]), timeout=60)
+        except Exception as exc:
+            raise CampaignError(
+                f"the Ray cluster failed: the run clock does not answer ({_short(exc)}); the "
+                "runs stored so far are kept: run the same command again to resume"
+            ) from exc
+        return {
+            ref: p.left(ages.get(p.token), timeout_s, self.hard_grace_s)
+            for ref, p in pending.items()
+        }
+
+    def _kill(self, ray: Any, p: _Pending, ref: Any, timeout_s: float | None) -> RunResult | None:
+        """Kill a run past its hard limit with its worker, then read what became of it. A
+        run killed (or whose result cannot be read) is stored as a timeout; a worker that
+        had died by itself before (Ray may take seconds to notice on a busy machine) is a
+        lost worker, and a run that finished meanwhile keeps its result."""
+        ray.cancel(ref, force=True)
+        killed = RunResult(error_row(p.run, timeout_message(timeout_s or 0, True)))
+        return self._result(ray, p, ref, timeout_s, killed, wait_s=30.0)
+
+    def _result(
+        self,
+        ray: Any,
+        p: _Pending,
+        ref: Any,
+        timeout_s: float | None,
+        unread: RunResult | None = None,
+        wait_s: float = 60.0,
+    ) -> RunResult | None:
+        """The result of a finished task: the run's own, or a row saying why there is none
+        (`unread` when it cannot be read in `wait_s`); None when its worker died on the
+        run's first attempt (it is to run once more)."""
+        from ray.exceptions import GetTimeoutError, RayTaskError, TaskCancelledError
+
+        try:
+            return ray.get(ref, timeout=wait_s)
+        except TaskCancelledError:
+            assert timeout_s is not None
+            return RunResult(error_row(p.run, timeout_message(timeout_s, True)))
+        except RayTaskError as exc:
+            return RunResult(error_row(p.run, _short(exc), str(exc)))
+        except GetTimeoutError:
+            return unread or RunResult(error_row(p.run, "the run's result could not be read"))
+        except Exception as exc:
+            return self._lost(p, exc)
+
+    def _lost(self, p: _Pending, exc: Exception) -> RunResult | None:
+        """A run whose worker died runs once more (None); dying twice, it is stored with the
+        error. Losing the cluster itself ends the campaign, storing nothing for the run."""
         from ray.exceptions import (
             NodeDiedError,
             ObjectLostError,
@@ -408,9 +527,11 @@ class RayEngine:
         )
 
         if isinstance(exc, WorkerCrashedError | OutOfMemoryError | NodeDiedError):
-            return RunResult(error_row(run, f"worker died: {_short(exc)}"))
+            if p.attempt == 0:
+                return None
+            return RunResult(error_row(p.run, f"worker died: {_short(exc)}"))
         if isinstance(exc, ObjectLostError):
-            return RunResult(error_row(run, f"result lost: {_short(exc)}"))
+            return RunResult(error_row(p.run, f"result lost: {_short(exc)}"))
         raise CampaignError(
             f"the Ray cluster failed ({type(exc).__name__}: {_short(exc)}); the runs stored "
             "so far are kept: run the same command again to resume"
