@@ -161,17 +161,48 @@ def level_row(level: int, seeds: range) -> dict[str, tuple[int, float]]:
     }
 
 
+LEVELS = (100, 75, 50, 25)
+
+
+def levels_arg(text: str) -> list[int]:
+    """`--levels`: perception levels in per cent, comma-separated, of those bundled."""
+    try:
+        levels = [int(x) for x in text.split(",")]
+    except ValueError:
+        levels = []
+    if not levels or any(v not in LEVELS for v in levels):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: give per cent levels among {','.join(map(str, LEVELS))}, e.g. 50,25"
+        )
+    return levels
+
+
+def count_arg(least: int) -> Callable[[str], int]:
+    """An int option of at least `least`."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = least - 1
+        if value < least:
+            raise argparse.ArgumentTypeError(f"{text!r}: give an integer >= {least}")
+        return value
+
+    return parse
+
+
 def main(argv: list[str]) -> None:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.whale_bounds")
-    ap.add_argument("--seeds", type=int, default=50)
-    ap.add_argument("--first", type=int, default=0)
-    ap.add_argument("--levels", default="100,75,50,25")
+    ap.add_argument("--seeds", type=count_arg(1), default=50)
+    ap.add_argument("--first", type=count_arg(0), default=0)
+    ap.add_argument("--levels", type=levels_arg, default=list(LEVELS))
     args = ap.parse_args(argv)
     seeds = range(args.first, args.first + args.seeds)
     names = ["tracker", *PLACEMENTS]
     print(f"seeds {seeds.start}..{seeds.stop - 1}: lost runs (mean steps followed)")
     print("perception | " + " | ".join(names))
-    for level in (int(x) for x in args.levels.split(",")):
+    for level in args.levels:
         row = level_row(level, seeds)
         cells = [f"{row[k][0]}/{len(seeds)} ({row[k][1]:.1f})" for k in names]
         print(f"{level} % | " + " | ".join(cells), flush=True)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from benchmarks.whale_bounds import (
     BACK,
+    main,
     place_look,
     place_mean,
     place_truth,
@@ -55,3 +57,16 @@ def test_a_tracker_that_knows_the_whale_never_loses_it_at_full_perception() -> N
 def test_placed_runs_are_deterministic_for_a_seed() -> None:
     mission = load_mission("whale-p25-belief")
     assert placed_run(mission, 7, "look") == placed_run(mission, 7, "look")
+
+
+def test_bad_options_are_refused_with_what_is_wrong(capsys: pytest.CaptureFixture[str]) -> None:
+    for argv, said in (
+        (["--levels", "0.25"], "'0.25': give per cent levels among 100,75,50,25"),
+        (["--levels", "30"], "'30': give per cent levels"),
+        (["--seeds", "0"], "--seeds: '0': give an integer >= 1"),
+        (["--first", "-1"], "--first: '-1': give an integer >= 0"),
+    ):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 2
+        assert said in capsys.readouterr().err
