@@ -266,7 +266,7 @@ def test_qmdp_adds_the_search_term_and_keeps_to_the_allowed_actions() -> None:
 
 
 def test_a_mission_with_the_search_follows_the_whale_safely() -> None:
-    """The search option on (as docs/scenarios.md measures it): the whale is followed to
+    """The search with the settings docs/scenarios.md measured first: the whale is followed to
     follow_steps, inside the area, without a collision, and the vehicle flies otherwise
     than with the search off (the search changed decisions)."""
     from auvplan.sim.runner import run_mission
@@ -280,5 +280,5 @@ def test_a_mission_with_the_search_follows_the_whale_safely() -> None:
         assert r.whale_cell != r.cell
         if r.primitive.startswith("followTarget"):
             assert all(area.lo[i] <= r.cell[i] <= area.hi[i] for i in range(3))
-    off = run_mission(_with_belief())
+    off = run_mission(_with_belief(search_bonus=0.0))
     assert [r.cell for r in log.step_records] != [r.cell for r in off.step_records]

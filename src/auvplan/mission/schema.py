@@ -377,7 +377,7 @@ class BeliefTrackerSpec(_Strict):
         "detected over look_horizon steps of the best; 0: the best; in [0, 1e6]",
     )
     search_bonus: Real = Field(
-        default=0.0,
+        default=10_000.0,
         ge=0.0,
         le=1e6,
         description="reward units per unit of detection probability: the pull of the "
