@@ -419,6 +419,7 @@ class RayEngine:
         pending: dict[Any, _Pending] = {}
         clock = None if timeout_s is None else self._clock(ray)
         tokens = itertools.count()
+        due = time.monotonic() + 1.0  # the next look at the runs' hard limits
         try:
             while queue or pending:
                 while queue and len(pending) < self._in_flight:
@@ -428,28 +429,24 @@ class RayEngine:
                         run, simulate, timeout_s, store_log, keep_log, self.warm, start
                     )
                     pending[ref] = _Pending(run, token, time.monotonic(), attempt)
-                left = self._left(ray, clock, pending, timeout_s)
-                wait = max(0.0, min([1.0, *left.values()]))
+                wait = max(0.0, min(1.0, due - time.monotonic()))
                 ready, _ = ray.wait(list(pending), num_returns=1, timeout=wait)
                 if ready:
                     rest = [r for r in pending if r not in ready]
                     more, _ = ray.wait(rest, num_returns=len(rest), timeout=0) if rest else ([], [])
                     ready = ready + more
-                for ref in ready:
+                finished = [(ref, pending.pop(ref)) for ref in ready]
+                settled = [(p, self._result(ray, p, ref, timeout_s)) for ref, p in finished]
+                left = self._left(ray, clock, pending, timeout_s)
+                for ref in [r for r, seconds in left.items() if seconds < 0]:
                     p = pending.pop(ref)
-                    result = self._result(ray, p, ref, timeout_s)
+                    settled.append((p, self._kill(ray, p, ref, timeout_s)))
+                due = time.monotonic() + min([1.0, *(s for s in left.values() if s >= 0)])
+                for p, result in settled:
                     if result is None:  # its worker died: once more, first in the queue
                         queue.appendleft((p.run, p.attempt + 1))
                     else:
                         yield result
-                for ref, seconds in self._left(ray, clock, pending, timeout_s).items():
-                    if seconds < 0:
-                        p = pending.pop(ref)
-                        result = self._kill(ray, p, ref, timeout_s)
-                        if result is None:
-                            queue.appendleft((p.run, p.attempt + 1))
-                        else:
-                            yield result
         finally:
             for ref in pending:
                 try:
