@@ -85,7 +85,7 @@ def place_mean(mission: Mission, belief: WhaleBelief, step: int, pose: Pose) -> 
 def place_look(mission: Mission, belief: WhaleBelief, step: int, pose: Pose) -> Pose:
     """The pose near the predicted mean that sees the most belief mass a step on."""
     assert mission.camera is not None
-    whales = np.rint(belief.pos + belief.vel).astype(np.int64)  # (n, 3)
+    whales = belief.cells_at(1)
     centre = np.rint(belief.mean + belief.mean_velocity).astype(np.int64)
     g = np.arange(-REACH, REACH + 1)
     dx, dy = np.meshgrid(g, g, indexing="ij")

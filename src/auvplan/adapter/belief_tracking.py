@@ -229,7 +229,7 @@ def hold_confidence(
     particles moved straight along their velocity)."""
     hit = np.ones(belief.n)
     for t in range(1, max(1, int(horizon)) + 1):
-        whale = np.rint(belief.pos + t * belief.vel).astype(np.int64)
+        whale = belief.cells_at(t)
         hit *= camera.detection_prob * camera.in_view_many(vehicle, heading, whale)
     return float(belief.w @ hit)
 

@@ -105,7 +105,7 @@ class WhaleBelief:
         self.started = True
         like = np.ones(self.n)
         for k, (camera, look_cell, heading) in enumerate(reversed(self.looks), start=1):
-            past = np.rint(self.pos - k * self.vel).astype(np.int64)
+            past = self.cells_at(-k)
             like *= 1.0 - self.motion.miss_trust * camera.detection_prob * camera.in_view_many(
                 look_cell, heading, past
             )
@@ -196,7 +196,7 @@ class WhaleBelief:
             if self.looks.maxlen:
                 self.looks.append((camera, cell, heading))
             return
-        view = camera.in_view_many(cell, heading, np.rint(self.pos).astype(np.int64))
+        view = camera.in_view_many(cell, heading, self.cells_at(0))
         pd = camera.detection_prob
         if detected is None:
             like = 1.0 - self.motion.miss_trust * pd * view
@@ -238,11 +238,16 @@ class WhaleBelief:
         d2 = ((self.pos - self.mean) ** 2).sum(axis=1)
         return float(np.sqrt(self.w @ d2))
 
+    def cells_at(self, t: int) -> NDArray[np.int64]:
+        """Each particle's cell t steps on, moved straight along its velocity (t < 0: t
+        steps before): round(p_i + t v_i), shape (n, 3)."""
+        return np.rint(self.pos + t * self.vel).astype(np.int64)
+
     def share_near(self, cells: NDArray[np.int64], radius: int) -> NDArray[np.float64]:
         """For each cell (k, 3), the belief's chance that the whale, a step on (each
         particle moved along its velocity), is within Chebyshev distance `radius` of it:
         sum_i w_i [|cell - round(p_i + v_i)|_inf <= radius]."""
-        whale = np.rint(self.pos + self.vel).astype(np.int64)  # (n, 3)
+        whale = self.cells_at(1)
         cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
         near = np.abs(cells[:, None, :] - whale[None, :, :]).max(axis=-1) <= radius
         return np.asarray(near @ self.w, dtype=np.float64)
