@@ -122,6 +122,31 @@ def test_particles_stay_in_the_world() -> None:
     assert belief.pos.min() >= 0.0 and belief.pos.max() <= 9.0
 
 
+def test_a_particle_at_the_edge_turns_along_it_the_way_its_course_leaned() -> None:
+    """World of 10 cells (edges at 0 and 9), no turns, no wobble: particles at y = 8.8
+    swimming north-west (-0.3, 0.5) cross the edge y = 9, are put back on it and swim west
+    along it at their speed (0.583); north-east ones swim east; head-on ones (0, 0.5) turn
+    to either side, about half each."""
+    still = WhaleMotionModel(0.0, 0.0, 1.0)
+
+    def after_a_step(vx: float) -> WhaleBelief:
+        belief = WhaleBelief(2000, seed=5, motion=still, bounds=(10, 10, 10))
+        belief.start((5, 8, 5))
+        belief.pos[:] = (5.0, 8.8, 5.0)
+        belief.vel[:] = (vx, 0.5, 0.0)
+        belief.predict()
+        return belief
+
+    speed = np.hypot(0.3, 0.5)
+    for vx, side in ((-0.3, -1.0), (0.3, 1.0)):
+        b = after_a_step(vx)
+        assert np.allclose(b.pos[:, 1], 9.0) and np.allclose(b.pos[:, 0], 5.0 + vx)
+        assert np.allclose(b.vel, (side * speed, 0.0, 0.0))
+    head_on = after_a_step(0.0)
+    assert np.allclose(np.abs(head_on.vel[:, 0]), 0.5) and np.allclose(head_on.vel[:, 1], 0.0)
+    assert 0.4 < float(np.mean(head_on.vel[:, 0] > 0)) < 0.6
+
+
 def test_the_filter_is_deterministic_for_a_seed() -> None:
     def run(seed: int) -> np.ndarray:
         b = WhaleBelief(300, seed=seed)
@@ -301,8 +326,9 @@ def test_with_one_sighting_the_vehicle_holds_the_pose_it_saw_the_whale_from() ->
 
 def test_evade_belief_backs_away_from_where_the_particles_will_be() -> None:
     """Particles at (9, 12, 10) swimming +x at 0.5 a step: moving from (10, 13, 10) south
-    into (10, 12, 10) ends next to the whale a step on (chance 1), so evade_belief takes the
-    action of least chance: backward, to (10, 14, 10), two cells off the whale's row; far
+    into (10, 12, 10) ends next to the whale a step on (chance 1, cost 1 / 0.02 = 50), so
+    evade_belief takes the action of least cost: backward, to (10, 14, 10), two cells off
+    the whale's row (chance 0, a detour of 2; staying put is next to the whale too); far
     from the whale the preferred action stands."""
     belief = belief_at(100, 0, (9.0, 12.0, 10.0), (0.5, 0.0, 0.0))
     south = 2
@@ -314,6 +340,24 @@ def test_evade_belief_backs_away_from_where_the_particles_will_be() -> None:
     assert evade_belief(far, belief, int(SimpleAction.FORWARD), lambda c: True) == int(
         SimpleAction.FORWARD
     )
+
+
+def test_evade_belief_goes_on_through_a_few_per_cent_and_waits_for_more() -> None:
+    """A wide belief: k of 100 particles still at (10, 11, 10), where moving south from
+    (10, 13, 10) would end next to them (cost k / 2), the rest 15 cells off. Waiting where
+    the vehicle is, two cells from them, costs 1 (a cell of detour, no chance): with k = 1
+    the vehicle goes on; with k = 3 it waits, where steering off every chance above 2 %
+    would have backed it away."""
+
+    def choice(k: int) -> int:
+        pos = np.array([(10.0, 11.0, 10.0)] * k + [(25.0, 11.0, 10.0)] * (100 - k))
+        belief = belief_at(100, 0, pos, (0.0, 0.0, 0.0))
+        south = 2
+        at = VehicleState(cell=(10, 13, 10), heading=south, battery_wh=100.0, capacity_wh=100.0)
+        return evade_belief(at, belief, int(SimpleAction.FORWARD), lambda c: True)
+
+    assert choice(1) == int(SimpleAction.FORWARD)
+    assert choice(3) == int(SimpleAction.HOVER)
 
 
 def test_the_way_back_does_not_run_into_the_whale() -> None:

@@ -57,21 +57,28 @@ def evade(vehicle: VehicleState, whale: Cell, preferred: int, inside: object) ->
     return max(order, key=lambda a: chebyshev(after(a), whale))
 
 
-BELIEF_RISK = 0.02  # evade_belief: the highest chance of ending near the whale it accepts
+BELIEF_RISK = 0.02  # evade_belief: the chance of ending near the whale one cell of detour is worth
 
 
 def evade_belief(vehicle: VehicleState, belief: WhaleBelief, preferred: int, inside: object) -> int:
-    """`preferred` unless, by the belief, the whale a step on is within SAFETY_RADIUS of
-    the cell it ends in with a chance above BELIEF_RISK; then the action of least such
-    chance (the preferred first among equals). The belief's particles, not its mean: a
+    """The action of least cost, the chance of ending near the whale against the detour
+    from where `preferred` ends (the preferred first among equals, then hovering):
+
+        a = argmin_a  r(a) / BELIEF_RISK + |end(a) - end(preferred)|_1,
+
+    r(a) the belief's chance that the whale a step on is within SAFETY_RADIUS of the cell
+    end(a) that a ends in (a move out of the world ends where the vehicle is). A cell of
+    detour is worth a BELIEF_RISK lower chance: the vehicle steers off a whale the belief
+    places next to its path (r near 1), and waits or goes on through a wide belief that puts
+    a few per cent near every cell (the whale unseen for long), where steering off every
+    few per cent would walk it away from its goal. The belief's particles, not its mean: a
     mean that lags the whale (a corner, a run of misses) must not walk the vehicle into it."""
-    order = [preferred] + [int(a) for a in SimpleAction if a != preferred]
+    order = list(dict.fromkeys([preferred, int(SimpleAction.HOVER), *map(int, SimpleAction)]))
     ends = [nominal_cell(vehicle.cell, vehicle.heading, a) for a in order]
-    ends = [c if inside(c) else vehicle.cell for c in ends]  # type: ignore[operator]
-    risk = belief.share_near(np.asarray(ends), SAFETY_RADIUS)
-    if risk[0] <= BELIEF_RISK:
-        return preferred
-    return order[int(np.argmin(risk))]
+    ends = np.asarray([c if inside(c) else vehicle.cell for c in ends])  # type: ignore[operator]
+    risk = belief.share_near(ends, SAFETY_RADIUS)
+    detour = np.abs(ends - ends[0]).sum(axis=1)
+    return order[int(np.argmin(risk / BELIEF_RISK + detour))]
 
 
 class WhaleFollower:

@@ -12,7 +12,9 @@ known to the vehicle). Each step, independently per particle:
     otherwise:                   v <- v + N(0, velocity_noise^2 I)            (a wobble)
     |v| is clipped to max_speed, then p <- p + v; a particle that would leave the world
     (the grid, known to the vehicle) is put back on its edge and turns along it at the same
-    speed, to either side (a whale turns at the edge of its world).
+    speed, to the side its course leaned along the edge, or to either side at random when
+    it met the edge head on (a whale turns at the edge of its world and swims on the way it
+    was going: one that meets the edge at a slant does not turn back).
 
 A turn bends the course by at most turn_deg (90 by default: a whale swims on, it does not
 double back), so a turned particle stays ahead of a vehicle that follows the whale from
@@ -172,7 +174,9 @@ class WhaleBelief:
         self, pos: NDArray[np.float64], vel: NDArray[np.float64], rng: np.random.Generator
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Keep particles in the world: one that crosses a wall is put back on it and turns
-        along it, keeping its speed (a horizontal wall-turn to either side at random)."""
+        along it, keeping its speed, to the side of its velocity's component along the wall
+        (sign(v_y) at an x-wall, sign(v_x) at a y-wall; either side at random when that
+        component is 0)."""
         if self.hi is None:
             return pos, vel
         out = (pos < 0.0) | (pos > self.hi)
@@ -181,8 +185,10 @@ class WhaleBelief:
         vel[out[:, 2], 2] = 0.0
         if hit.any():
             speed = np.linalg.norm(vel[hit, :2], axis=1)
-            side = np.where(rng.random(int(hit.sum())) < 0.5, -1.0, 1.0)
             along_y = out[hit, 0]  # an x-wall: swim along y; a y-wall: along x
+            lean = np.sign(np.where(along_y, vel[hit, 1], vel[hit, 0]))
+            either = np.where(rng.random(int(hit.sum())) < 0.5, -1.0, 1.0)
+            side = np.where(lean != 0.0, lean, either)
             vel[hit, 0] = np.where(along_y, 0.0, side * speed)
             vel[hit, 1] = np.where(along_y, side * speed, 0.0)
         return pos, vel
