@@ -74,8 +74,11 @@ def evade_belief(vehicle: VehicleState, belief: WhaleBelief, preferred: int, ins
     few per cent would walk it away from its goal. The belief's particles, not its mean: a
     mean that lags the whale (a corner, a run of misses) must not walk the vehicle into it."""
     order = list(dict.fromkeys([preferred, int(SimpleAction.HOVER), *map(int, SimpleAction)]))
-    ends = [nominal_cell(vehicle.cell, vehicle.heading, a) for a in order]
-    ends = np.asarray([c if inside(c) else vehicle.cell for c in ends])  # type: ignore[operator]
+    cells = [nominal_cell(vehicle.cell, vehicle.heading, a) for a in order]
+    ends = np.asarray(
+        [c if inside(c) else vehicle.cell for c in cells],  # type: ignore[operator]
+        dtype=np.int64,
+    )
     risk = belief.share_near(ends, SAFETY_RADIUS)
     detour = np.abs(ends - ends[0]).sum(axis=1)
     return order[int(np.argmin(risk / BELIEF_RISK + detour))]
